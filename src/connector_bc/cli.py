@@ -1,0 +1,54 @@
+"""The ``connector-bc`` command line.
+
+Each subcommand is a function in a small module, imported only when that subcommand runs, so
+``connector-bc --help`` stays fast and never imports torch or MuJoCo. Arguments are parsed by
+``tyro`` from the function's signature and docstring.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+
+# name -> (module, function, one-line help). A group (dataset, robot, study) is itself a function
+# that dispatches its own subcommands.
+COMMANDS: dict[str, tuple[str, str, str]] = {
+    "connectors": ("connector_bc.connectors.commands", "list_connectors", "List the connector specs."),
+    "evaluate": ("connector_bc.evaluation.commands", "evaluate", "Roll a policy out in the twin and report success."),
+    "quickstart": ("connector_bc.quickstart", "quickstart", "The main job on the embedded default."),
+    "collect": ("connector_bc.demos.commands", "collect", "Record demonstrations into a zarr store."),
+    "dataset": ("connector_bc.data.commands", "dataset", "Inspect or validate a dataset (info | validate)."),
+    "model-info": ("connector_bc.policy.commands", "model_info", "Parameter counts, feature sizes and FLOPs of a policy."),
+    "export-onnx": ("connector_bc.policy.commands", "export_onnx", "Export a trained run to ONNX."),
+    "train": ("connector_bc.training.commands", "train", "Train a BC policy on a dataset."),
+    "tune-baseline": ("connector_bc.baselines.commands", "tune_baseline", "Tune a rule-based search on validation poses."),
+    "study": ("connector_bc.experiments.commands", "study", "Run a study of the paper (or `study report DIR`)."),
+    "robot": ("connector_bc.robot.commands", "robot", "Real UR robot: `robot run` or `robot record`."),
+}
+
+
+def _usage() -> str:
+    width = max(len(name) for name in COMMANDS)
+    lines = ["usage: connector-bc COMMAND [ARGS...]", "", "commands:"]
+    lines += [f"  {name:<{width}}  {help_}" for name, (_, _, help_) in COMMANDS.items()]
+    lines += ["", "Run `connector-bc COMMAND --help` for the arguments of one command."]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0] in ("-h", "--help"):
+        print(_usage())
+        return 0
+    name, rest = argv[0], argv[1:]
+    if name not in COMMANDS:
+        print(f"connector-bc: unknown command {name!r}; known: {', '.join(COMMANDS)}", file=sys.stderr)
+        return 2
+    module_name, func_name, _ = COMMANDS[name]
+    func = getattr(importlib.import_module(module_name), func_name)
+    result = func(rest, prog=f"connector-bc {name}")
+    return int(result or 0)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
