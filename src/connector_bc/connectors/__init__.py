@@ -1,0 +1,24 @@
+"""Connector specs: the plug and socket geometry, clearance, keying, depth, friction and the
+tolerance region, loaded from TOML files (the five of the paper ship in ``specs/``)."""
+
+from connector_bc.connectors.spec import (
+    ConnectorSpec,
+    KeySpec,
+    PlugSpec,
+    SocketSpec,
+    SpecError,
+    ToleranceSpec,
+    available_connectors,
+    load_connector,
+)
+
+__all__ = [
+    "ConnectorSpec",
+    "KeySpec",
+    "PlugSpec",
+    "SocketSpec",
+    "SpecError",
+    "ToleranceSpec",
+    "available_connectors",
+    "load_connector",
+]
