@@ -16,6 +16,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 MM = 1e-3
 
 
@@ -61,6 +63,16 @@ class ToleranceSpec:
     axial_min: float  # m, lowest start height of the plug tip above the mouth
     axial_range: float  # m, start heights span [axial_min, axial_min + axial_range]
     yaw_range: float  # rad, ±yaw_range/2 about the insertion axis
+
+    def sample(self, rng: np.random.Generator) -> np.ndarray:
+        """One uniform random start pose (dx, dy, dz, dyaw) in m and rad."""
+        half = self.lateral_range / 2
+        return np.array([
+            rng.uniform(-half, half),
+            rng.uniform(-half, half),
+            self.axial_min + rng.uniform(0.0, self.axial_range),
+            rng.uniform(-self.yaw_range / 2, self.yaw_range / 2),
+        ])
 
 
 @dataclass(frozen=True)

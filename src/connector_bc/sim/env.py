@@ -142,15 +142,7 @@ class ConnectorInsertionEnv(gym.Env):
     # ------------------------------------------------------------------ geometry helpers
     def sample_start_pose(self, rng: np.random.Generator | None = None) -> np.ndarray:
         """A uniform random start pose (dx, dy, dz, dyaw) in the tolerance region."""
-        rng = rng if rng is not None else self.np_random
-        t = self.spec_connector.tolerance
-        half = t.lateral_range / 2
-        return np.array([
-            rng.uniform(-half, half),
-            rng.uniform(-half, half),
-            t.axial_min + rng.uniform(0.0, t.axial_range),
-            rng.uniform(-t.yaw_range / 2, t.yaw_range / 2),
-        ])
+        return self.spec_connector.tolerance.sample(rng if rng is not None else self.np_random)
 
     def relative_pose(self) -> np.ndarray:
         """(dx, dy, dz, dyaw) of the plug tip in the socket frame: the privileged state."""

@@ -1,0 +1,63 @@
+"""``connector-bc evaluate``."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+import tyro
+
+
+@dataclass
+class EvaluateArgs:
+    """Roll a policy out in the twin from uniformly random, unseen start poses."""
+
+    policy: str = "expert"
+    """expert | blind | stride | spiral | PATH to a training run."""
+    connector: str = "car_door"
+    """A shipped connector name (see `connector-bc connectors`) or a path to a .toml spec."""
+    setup: Literal["car_door", "positioning"] | None = None
+    """Default: car_door for the car-door connector, positioning for A-D."""
+    trials: int = 30
+    """J, the number of test trials."""
+    seed: int | None = None
+    """Draws fresh start poses from this seed. Without it: the run's stored test poses (for a trained
+    run), else seed 0."""
+    image_size: int | None = None
+    """Camera size; default: the policy's input size, or 64 for policies that do not look."""
+    json: Path | None = None
+    """Write the full result (summary and every episode) here."""
+    video_dir: Path | None = None
+    """Write an MP4 of every failed trial and of one success here."""
+
+
+def default_setup(connector: str) -> str:
+    return "car_door" if connector == "car_door" else "positioning"
+
+
+def evaluate(argv: list[str], prog: str) -> int:
+    args = tyro.cli(EvaluateArgs, args=argv, prog=prog)
+    from connector_bc.connectors import load_connector
+    from connector_bc.evaluation.controllers import controller_factory
+    from connector_bc.evaluation.report import print_table
+    from connector_bc.evaluation.runner import evaluate_controller, random_start_poses
+
+    if args.trials < 1:
+        raise SystemExit(f"{prog}: --trials = {args.trials}: must be >= 1")
+    spec = load_connector(args.connector)
+    setup = args.setup or default_setup(spec.name)
+    factory = controller_factory(args.policy)
+    image_size = args.image_size or getattr(factory, "image_size", None) or 64
+    seed = 0 if args.seed is None else args.seed
+    poses = random_start_poses(spec, args.trials, seed)
+    result = evaluate_controller(factory, spec, setup, poses, image_size=image_size, seed=seed,
+                                 video_dir=args.video_dir, label=args.policy)
+    result = {"policy": args.policy, "connector": spec.name, "setup": setup, "seed": seed,
+              "image_size": image_size, **result}
+    print_table([result], f"evaluate: {args.trials} trials, seed {seed}")
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(result, indent=2))
+    return 0

@@ -1,0 +1,41 @@
+"""Resolve ``--policy`` to a controller: a scripted name, a baseline name, or a trained run."""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable
+from pathlib import Path
+
+from connector_bc.connectors import ConnectorSpec
+from connector_bc.rollout import Controller
+
+# name -> (module, attribute); the attribute is called with the connector spec
+_NAMED: dict[str, tuple[str, str]] = {
+    "expert": ("connector_bc.sim.scripted", "ExpertController"),
+    "blind": ("connector_bc.sim.scripted", "BlindController"),
+    "stride": ("connector_bc.baselines", "StrideSearch"),
+    "spiral": ("connector_bc.baselines", "SpiralSearch"),
+}
+
+
+def known_policies() -> list[str]:
+    return [*_NAMED, "PATH (a training run or checkpoint directory)"]
+
+
+def is_run_path(policy: str) -> bool:
+    return policy not in _NAMED and Path(policy).exists()
+
+
+def controller_factory(policy: str) -> Callable[[ConnectorSpec], Controller]:
+    """A factory ``spec -> Controller``. Unknown names list the known ones."""
+    if policy in _NAMED:
+        module, attr = _NAMED[policy]
+        cls = getattr(importlib.import_module(module), attr)
+        return lambda spec: cls(spec)
+    if Path(policy).exists():
+        from connector_bc.policy.runtime import load_policy
+
+        loaded = load_policy(Path(policy))
+        return lambda spec: loaded
+    raise ValueError(f"--policy {policy!r}: not a known policy or an existing path; known: "
+                     f"{', '.join(known_policies())}")

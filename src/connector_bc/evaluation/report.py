@@ -1,0 +1,39 @@
+"""Printed tables for evaluation summaries."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from rich.console import Console
+from rich.table import Table
+
+from connector_bc.evaluation.runner import FAILURE_MODES
+
+
+def summary_table(rows: list[dict[str, Any]], title: str) -> Table:
+    """One row per summary: the label columns first, then the shared result columns."""
+    table = Table(title=title)
+    for col in ("policy", "connector", "setup"):
+        table.add_column(col)
+    for col in ("success", "SR %", "mean steps (succ.)", *FAILURE_MODES, "max pen. mm"):
+        table.add_column(col, justify="right")
+    for r in rows:
+        steps = r.get("mean_steps_success")
+        table.add_row(
+            str(r.get("policy", "")), str(r.get("connector", "")), str(r.get("setup", "")),
+            f"{r['successes']}/{r['trials']}", f"{100 * r['success_rate']:.1f}",
+            "-" if steps is None else f"{steps:.1f}",
+            *(str(r["failures"][m]) for m in FAILURE_MODES),
+            f"{r.get('max_penetration_mm', float('nan')):.3f}",
+        )
+    return table
+
+
+def console() -> Console:
+    """A console that does not squeeze tables to 80 columns when stdout is a pipe or a log file."""
+    c = Console()
+    return c if c.is_terminal else Console(width=160)
+
+
+def print_table(rows: list[dict[str, Any]], title: str) -> None:
+    console().print(summary_table(rows, title))

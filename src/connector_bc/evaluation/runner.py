@@ -1,0 +1,97 @@
+"""Roll a controller out over a set of start poses and summarise, in the JSON schema that every
+policy shares (scripted, baselines and trained runs)."""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from connector_bc.connectors import ConnectorSpec
+from connector_bc.rollout import Controller, run_episode
+
+FAILURE_MODES = ("jammed", "missed", "timeout", "force_limit")
+
+
+def random_start_poses(spec: ConnectorSpec, trials: int, seed: int) -> np.ndarray:
+    """``trials`` start poses drawn uniformly from the tolerance region with their own seed."""
+    rng = np.random.default_rng(seed)
+    return np.array([spec.tolerance.sample(rng) for _ in range(trials)])
+
+
+def pose_to_dict(pose: Sequence[float]) -> dict[str, float]:
+    return {"dx_mm": float(pose[0]) * 1e3, "dy_mm": float(pose[1]) * 1e3, "dz_mm": float(pose[2]) * 1e3,
+            "dyaw_deg": math.degrees(float(pose[3]))}
+
+
+def summarise(episodes: list[dict[str, Any]]) -> dict[str, Any]:
+    successes = [e for e in episodes if e["success"]]
+    failures = Counter(e["failure"] for e in episodes if not e["success"])
+    return {
+        "success_rate": len(successes) / len(episodes) if episodes else 0.0,
+        "trials": len(episodes),
+        "successes": len(successes),
+        "mean_steps_success": float(np.mean([e["steps"] for e in successes])) if successes else None,
+        "failures": {mode: failures.get(mode, 0) for mode in FAILURE_MODES},
+    }
+
+
+def evaluate_controller(
+    make_controller: Callable[[ConnectorSpec], Controller],
+    spec: ConnectorSpec,
+    setup: str,
+    start_poses: np.ndarray,
+    *,
+    image_size: int = 64,
+    seed: int = 0,
+    video_dir: Path | None = None,
+    progress: bool = True,
+    label: str = "",
+) -> dict[str, Any]:
+    """Run one episode per start pose. With ``video_dir``, every failure and the first success are
+    written as MP4 videos with the wrench plot beside the frames."""
+    from tqdm.auto import tqdm
+
+    from connector_bc.evaluation.video import EpisodeVideo
+    from connector_bc.sim.env import ConnectorInsertionEnv
+    from connector_bc.sim.robot import SimRobot
+
+    env = ConnectorInsertionEnv(spec, setup, image_size=image_size,
+                                render_mode="rgb_array" if video_dir else None, render_size=320)
+    robot = SimRobot(env, seed=seed)
+    controller = make_controller(spec)
+    episodes: list[dict[str, Any]] = []
+    wrote_success = False
+    max_pen = 0.0
+    bar = tqdm(start_poses, desc=label or "evaluate", unit="trial", disable=not progress, leave=False)
+    try:
+        for i, pose in enumerate(bar):
+            video = EpisodeVideo() if video_dir else None
+            on_step = (lambda t, obs, action, info: video.add(env.render(), obs["wrench"])) if video else None
+            result = run_episode(robot, controller, pose, on_step=on_step, max_steps=env.max_steps)
+            max_pen = max(max_pen, result.info["privileged"]["max_penetration"])
+            episodes.append({
+                "index": i,
+                "start_pose": pose_to_dict(result.start_pose),
+                "success": result.success,
+                "steps": result.steps,
+                "failure": result.failure,
+            })
+            if video is not None and (not result.success or not wrote_success):
+                outcome = "success" if result.success else result.failure
+                path = Path(video_dir) / f"trial{i:03d}_{outcome}.mp4"
+                video.write(path, title=f"{label} trial {i}: {outcome}")
+                episodes[-1]["video"] = str(path)
+                wrote_success |= result.success
+            done = sum(e["success"] for e in episodes)
+            bar.set_postfix(success=f"{done}/{len(episodes)}")
+    finally:
+        env.close()
+    summary = summarise(episodes)
+    summary["max_penetration_mm"] = max_pen * 1e3
+    summary["episodes"] = episodes
+    return summary
