@@ -39,7 +39,9 @@ semantics runs at 500 Hz (``force_controller.py``).
 | timeout | the tip ended over the mouth without contact (hovering) |
 
 ``info`` also carries ``is_success``, ``insertion_depth`` (m), ``steps``, ``time`` (s),
-``start_pose`` (dx, dy, dz, dyaw) and ``privileged`` (never for a learned policy):
+``start_pose`` (dx, dy, dz, dyaw), ``tcp_pose`` (the robot's own x, y, z, yaw of the tip in the
+world frame, whose origin is the socket's nominal pose: proprioception, as a UR reports it, for
+rule-based baselines) and ``privileged`` (never for a learned policy):
 ``relative_pose`` of the tip in the socket frame (m, rad), ``in_contact``, ``penetration`` (m,
 deepest this step) and ``max_penetration`` (m, this episode).
 
@@ -287,6 +289,9 @@ class ConnectorInsertionEnv(gym.Env):
             "time": self._steps / CONTROL_HZ,
             "failure": failure,
             "start_pose": self._start_pose.copy(),
+            # the robot's own forward kinematics (not privileged): tip x, y, z and yaw in the world
+            # frame, whose origin is the socket's nominal pose
+            "tcp_pose": np.array([*self.data.qpos[:3], self.data.qpos[5]]),
             "privileged": {
                 "relative_pose": rel,
                 "in_contact": bool(self.data.ncon > 0),
