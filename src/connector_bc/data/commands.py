@@ -1,0 +1,100 @@
+"""``connector-bc dataset info PATH`` and ``connector-bc dataset validate PATH``."""
+
+from __future__ import annotations
+
+import json
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import tyro
+
+_USAGE = "usage: {prog} {{info,validate}} PATH [--json]"
+
+
+@dataclass
+class InfoArgs:
+    """Print a summary of a demonstration store."""
+
+    path: tyro.conf.Positional[Path]
+    """The store directory."""
+    json: bool = False
+    """Print the summary as JSON."""
+
+
+@dataclass
+class ValidateArgs:
+    """Check a demonstration store's integrity; exit code 1 when any problem is found."""
+
+    path: tyro.conf.Positional[Path]
+    """The store directory."""
+
+
+def _fmt_stats(stats: dict[str, float]) -> str:
+    if not stats:
+        return "-"
+    return ", ".join(f"{k} {v:.1f}" if k == "mean" else f"{k} {v:g}" for k, v in stats.items())
+
+
+def info(argv: list[str], prog: str) -> int:
+    from connector_bc.data.info import summarize_store
+    from connector_bc.data.store import StoreError
+
+    args = tyro.cli(InfoArgs, args=argv, prog=prog)
+    try:
+        summary = summarize_store(args.path)
+    except (StoreError, FileNotFoundError, KeyError) as exc:
+        print(f"{prog}: {exc} (run `connector-bc dataset validate {args.path}`)", file=sys.stderr)
+        return 1
+    if args.json:
+        print(json.dumps(summary, indent=2))
+        return 0
+    h, w = summary["image_size"]
+    lines = [
+        f"store            {summary['path']}  (format v{summary['format_version']})",
+        f"episodes         {summary['episodes']}  ({summary['steps']} steps)",
+        f"image size       {h}x{w}",
+        f"steps/episode    {_fmt_stats(summary['step_stats'])}",
+    ]
+    for split, stats in summary["step_stats_by_split"].items():
+        lines.append(f"  {split:<14} {_fmt_stats(stats)}")
+    for name in ("splits", "connectors", "setups", "sources"):
+        value = ", ".join(f"{k} {v}" for k, v in summary[name].items()) or "-"
+        lines.append(f"{name:<16} {value}")
+    modes = ", ".join(f"{k} {v}" for k, v in summary["failure_modes"].items())
+    lines.append(f"failed attempts  {summary['failed_attempts']}" + (f"  ({modes})" if modes else ""))
+    lines.append("planned poses    " + ", ".join(f"{k} {v}" for k, v in summary["planned_poses"].items()))
+    if summary["planner"]:
+        lines.append(f"planner          {json.dumps(summary['planner'])}")
+    print("\n".join(lines))
+    return 0
+
+
+def validate(argv: list[str], prog: str) -> int:
+    from connector_bc.data.validate import validate_store
+
+    args = tyro.cli(ValidateArgs, args=argv, prog=prog)
+    report = validate_store(args.path)
+    for note in report.notes:
+        print(f"note: {note}")
+    for problem in report.problems:
+        print(f"problem: {problem}")
+    if report.ok:
+        print(f"{args.path}: OK")
+        return 0
+    print(f"{args.path}: {len(report.problems)} problem(s)", file=sys.stderr)
+    return 1
+
+
+_SUBCOMMANDS = {"info": info, "validate": validate}
+
+
+def dataset(argv: list[str], prog: str) -> int:
+    """Dispatch ``dataset info|validate``."""
+    if not argv or argv[0] in ("-h", "--help") or argv[0] not in _SUBCOMMANDS:
+        out = sys.stdout if argv and argv[0] in ("-h", "--help") else sys.stderr
+        print(_USAGE.format(prog=prog), file=out)
+        if argv and argv[0] not in ("-h", "--help"):
+            print(f"{prog}: unknown subcommand {argv[0]!r}; known: {', '.join(_SUBCOMMANDS)}", file=out)
+        return 0 if out is sys.stdout else 2
+    return _SUBCOMMANDS[argv[0]](argv[1:], prog=f"{prog} {argv[0]}")

@@ -1,0 +1,179 @@
+"""The training sampler (paper eqs. 2-4): history windows of k observations, horizons of h actions.
+
+A sample at step t of episode m (0-based, see :mod:`connector_bc.demos.recorder` for the alignment):
+
+- ``observation.wrench`` / ``observation.images``: steps t-k+1 .. t, z-normalised with the
+  training split's :class:`NormStats`. Entries before the episode start (t-k+1 < 0) are set to
+  **zero after normalisation** (the paper's w_{t<0} = 0, I_{t<0} = 0) and ``observation.mask`` is
+  False there.
+- ``action``: ``action[t .. t+h-1]`` of the store, i.e. the paper's ŵ_{t+1} .. ŵ_{t+h} (the store's
+  action[t] is the target chosen after observing t).
+
+**Episode end** (``SamplerConfig.episode_end``):
+- ``"pad"`` (default): every t in 0..T-1 is a sample; actions past the end repeat the last action
+  and ``action.mask`` is False there. The final approach and insertion (the last h-1 steps) stay in
+  the training data, and a loss that honours the mask is exactly the paper's loss over real targets.
+- ``"drop"``: only t with t+h <= T, so every target is real: the paper's sum over t = 1..T_m − h
+  (T − h + 1 samples per episode with our index offset of one).
+
+Augmentation (training split only, see :mod:`.augment`) draws from
+``default_rng([seed, epoch, index])``: call :meth:`DemoDataset.set_epoch` once per epoch.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+import torch
+
+from connector_bc.data import keys
+from connector_bc.data.augment import AugmentConfig, augment_history
+from connector_bc.data.normalization import NormStats, compute_stats
+from connector_bc.data.store import DemoStore
+
+
+@dataclass(frozen=True)
+class SamplerConfig:
+    history: int = 10
+    """k: observations per sample (1 = the current step only)."""
+    horizon: int = 10
+    """h: target wrenches per sample."""
+    episode_end: Literal["pad", "drop"] = "pad"
+    """How samples near an episode's end are built (module docstring)."""
+    max_episodes: int | None = None
+    """Use only the first m episodes of the split (the number-of-demos study); None = all."""
+    augment: AugmentConfig = field(default_factory=AugmentConfig)
+    in_memory: bool | None = None
+    """Load the whole store into RAM; None = when it fits in max_memory_bytes."""
+    max_memory_bytes: int = 4 << 30
+    seed: int = 0
+    std_floor: float = 1e-6
+    """Lower bound of every normalisation std (a constant channel would otherwise divide by 0)."""
+
+    def __post_init__(self) -> None:
+        if self.history < 1 or self.horizon < 1:
+            raise ValueError(f"history (k) and horizon (h) must be >= 1, got {self.history}, {self.horizon}")
+        if self.episode_end not in ("pad", "drop"):
+            raise ValueError(f"episode_end must be 'pad' or 'drop', got {self.episode_end!r}")
+        if self.max_episodes is not None and self.max_episodes < 1:
+            raise ValueError(f"max_episodes must be >= 1 or None, got {self.max_episodes}")
+
+
+class _Arrays:
+    """Per-step data of the committed episodes: numpy in RAM, or zarr read per window."""
+
+    def __init__(self, store: DemoStore, names: tuple[str, ...], in_memory: bool) -> None:
+        self.in_memory = in_memory
+        self._data = {n: store.step_data(n) if in_memory else store.array(f"data/{n}") for n in names}
+
+    def window(self, name: str, idx: np.ndarray) -> np.ndarray:
+        arr = self._data[name]
+        if self.in_memory:
+            return arr[idx]
+        lo, hi = int(idx.min()), int(idx.max()) + 1
+        return np.asarray(arr[lo:hi])[idx - lo]
+
+
+class DemoDataset(torch.utils.data.Dataset):
+    """Samples of one split of a store. Normalisation stats come from the training split
+    (``stats`` from a training dataset can be passed to a validation dataset)."""
+
+    def __init__(
+        self,
+        store: DemoStore | str | Path,
+        split: Literal["train", "val"] = "train",
+        config: SamplerConfig = SamplerConfig(),
+        stats: NormStats | None = None,
+    ) -> None:
+        self.store = store if isinstance(store, DemoStore) else DemoStore.open(store, mode="r")
+        self.split = split
+        self.config = config
+        self.epoch = 0
+        self.episodes = self._select(split)
+        if len(self.episodes) == 0:
+            raise ValueError(f"{self.store.path}: no {split!r} episodes")
+        h, w = self.store.image_size
+        in_memory = config.in_memory
+        if in_memory is None:
+            in_memory = self.store.n_steps * (h * w + 4 * 6) <= config.max_memory_bytes
+        self._arrays = _Arrays(self.store, ("image", "wrench", "action"), in_memory)
+        self.stats = stats if stats is not None else self._train_stats()
+        self._index = self._build_index()  # (n, 3): global start of the episode, T, t
+
+    def _select(self, split: str) -> np.ndarray:
+        episodes = self.store.split_indices(split)
+        m = self.config.max_episodes
+        return episodes if m is None else episodes[:m]
+
+    def _train_stats(self) -> NormStats:
+        train = self.episodes if self.split == "train" else self._select("train")
+        if len(train) == 0:
+            raise ValueError(f"{self.store.path}: no training episodes to compute normalisation statistics from")
+        slices = [self.store.episode_slice(int(e)) for e in train]
+        data = self._arrays
+
+        def take(name: str):
+            for sl in slices:
+                yield data.window(name, np.arange(sl.start, sl.stop))
+
+        return compute_stats(take("wrench"), take("image"), self.config.std_floor)
+
+    def _build_index(self) -> np.ndarray:
+        rows = []
+        for e in self.episodes:
+            sl = self.store.episode_slice(int(e))
+            length = sl.stop - sl.start
+            last = length - 1 if self.config.episode_end == "pad" else length - self.config.horizon
+            t = np.arange(0, last + 1)
+            rows.append(np.stack([np.full_like(t, sl.start), np.full_like(t, length), t], axis=1))
+        return np.concatenate(rows) if rows else np.zeros((0, 3), np.int64)
+
+    @property
+    def augmenting(self) -> bool:
+        """Augmentation is on only for the training split."""
+        return self.split == "train" and self.config.augment.enabled
+
+    @property
+    def in_memory(self) -> bool:
+        return self._arrays.in_memory
+
+    def set_epoch(self, epoch: int) -> None:
+        self.epoch = int(epoch)
+
+    def __len__(self) -> int:
+        return len(self._index)
+
+    def sample_location(self, index: int) -> tuple[int, int]:
+        """(episode index in the store, t) of a sample."""
+        start, _, t = self._index[index]
+        return int(np.searchsorted(self.store.episode_ends, start, side="right")), int(t)
+
+    def __getitem__(self, index: int) -> dict[str, torch.Tensor]:
+        start, length, t = (int(v) for v in self._index[index])
+        k, h = self.config.history, self.config.horizon
+        rel = np.arange(t - k + 1, t + 1)
+        obs_mask = rel >= 0
+        obs_idx = start + np.maximum(rel, 0)
+        rel_a = np.arange(t, t + h)
+        act_mask = rel_a < length
+        act_idx = start + np.minimum(rel_a, length - 1)  # past the end: repeat the last action
+
+        images = self._arrays.window("image", obs_idx).astype(np.float32)  # (k, H, W)
+        if self.augmenting:
+            rng = np.random.default_rng([self.config.seed, self.epoch, index])
+            images = augment_history(images, obs_mask, rng, self.config.augment)
+        images = self.stats.normalize_image(images)
+        wrench = self.stats.normalize_wrench(self._arrays.window("wrench", obs_idx).astype(np.float32))  # (k, 6)
+        images[~obs_mask] = 0.0
+        wrench[~obs_mask] = 0.0
+        action = self._arrays.window("action", act_idx).astype(np.float32)  # (h, 6)
+        return {
+            keys.OBS_IMAGES: torch.from_numpy(np.ascontiguousarray(images, np.float32)),
+            keys.OBS_WRENCH: torch.from_numpy(np.ascontiguousarray(wrench, np.float32)),
+            keys.OBS_MASK: torch.from_numpy(obs_mask),
+            keys.ACTION: torch.from_numpy(action),
+            keys.ACTION_MASK: torch.from_numpy(act_mask),
+        }

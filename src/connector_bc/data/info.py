@@ -1,0 +1,55 @@
+"""The summary that ``connector-bc dataset info`` prints."""
+
+from __future__ import annotations
+
+from collections import Counter
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from connector_bc.data.store import DemoStore
+
+
+def step_statistics(lengths: np.ndarray) -> dict[str, float]:
+    """mean / median / min / max / p10 / p90 / p95 of episode lengths (steps); {} when empty."""
+    lengths = np.asarray(lengths, dtype=np.float64)
+    if lengths.size == 0:
+        return {}
+    p10, p90, p95 = np.percentile(lengths, [10, 90, 95])
+    return {
+        "mean": float(lengths.mean()),
+        "median": float(np.median(lengths)),
+        "min": float(lengths.min()),
+        "max": float(lengths.max()),
+        "p10": float(p10),
+        "p90": float(p90),
+        "p95": float(p95),
+    }
+
+
+def summarize_store(path: str | Path) -> dict[str, Any]:
+    """A JSON-serialisable summary of a store (committed episodes only)."""
+    store = DemoStore.open(path, mode="r")
+    table = store.episodes_table()
+    failed = store.failed_table()
+    lengths = store.episode_lengths
+    splits = table["split"].astype(str)
+    poses = store.start_poses()
+    return {
+        "path": str(store.path),
+        "format_version": store.attrs.get("format_version"),
+        "episodes": store.n_episodes,
+        "steps": store.n_steps,
+        "image_size": list(store.image_size),
+        "step_stats": step_statistics(lengths),
+        "step_stats_by_split": {s: step_statistics(lengths[splits == s]) for s in sorted(set(splits))},
+        "connectors": dict(Counter(table["connector"].astype(str).tolist())),
+        "setups": dict(Counter(table["setup"].astype(str).tolist())),
+        "sources": dict(Counter(table["source"].astype(str).tolist())),
+        "splits": dict(Counter(splits.tolist())),
+        "failed_attempts": len(failed["attempt"]),
+        "failure_modes": dict(Counter(failed["failure"].astype(str).tolist())),
+        "planned_poses": {name: len(value) for name, value in poses.items()},
+        "planner": store.planner_config(),
+    }

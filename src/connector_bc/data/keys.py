@@ -1,0 +1,7 @@
+"""Batch keys shared by the sampler and the policy (docs/ARCHITECTURE.md)."""
+
+OBS_IMAGES = "observation.images"  # (B, k, H, W) float32, z-normalised
+OBS_WRENCH = "observation.wrench"  # (B, k, 6) float32, z-normalised per dimension
+OBS_MASK = "observation.mask"  # (B, k) bool, True where the history entry is real
+ACTION = "action"  # (B, h, 6) float32 in [-1, 1]
+ACTION_MASK = "action.mask"  # (B, h) bool, True where the action is real (not end padding)

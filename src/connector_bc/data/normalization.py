@@ -1,0 +1,69 @@
+"""Normalisation statistics, computed from the training episodes only and stored in the checkpoint."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class NormStats:
+    """z-norm statistics: per-dimension for the wrench, one scalar for the (grayscale) image."""
+
+    wrench_mean: np.ndarray  # (6,)
+    wrench_std: np.ndarray  # (6,), floored at std_floor
+    image_mean: float  # pixel units, 0..255
+    image_std: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "wrench_mean", np.asarray(self.wrench_mean, np.float32).reshape(6))
+        object.__setattr__(self, "wrench_std", np.asarray(self.wrench_std, np.float32).reshape(6))
+        if np.any(self.wrench_std <= 0) or not self.image_std > 0:
+            raise ValueError("normalisation std must be > 0")
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "wrench_mean": self.wrench_mean.tolist(),
+            "wrench_std": self.wrench_std.tolist(),
+            "image_mean": float(self.image_mean),
+            "image_std": float(self.image_std),
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> NormStats:
+        return cls(d["wrench_mean"], d["wrench_std"], float(d["image_mean"]), float(d["image_std"]))
+
+    def normalize_wrench(self, w: np.ndarray) -> np.ndarray:
+        return (w - self.wrench_mean) / self.wrench_std
+
+    def normalize_image(self, img: np.ndarray) -> np.ndarray:
+        return (img - np.float32(self.image_mean)) / np.float32(self.image_std)
+
+
+def compute_stats(wrenches: Iterable[np.ndarray], images: Iterable[np.ndarray], std_floor: float = 1e-6) -> NormStats:
+    """Stats over every step of the given episodes ((T, 6) wrenches, (T, H, W) uint8 images)."""
+    w_sum = np.zeros(6)
+    w_sq = np.zeros(6)
+    n_w = 0
+    for w in wrenches:
+        w = np.asarray(w, np.float64)
+        w_sum += w.sum(0)
+        w_sq += (w**2).sum(0)
+        n_w += len(w)
+    i_sum = i_sq = 0.0
+    n_i = 0
+    for img in images:
+        img = np.asarray(img)
+        i_sum += float(img.sum(dtype=np.float64))
+        i_sq += float(np.square(img, dtype=np.float64).sum())
+        n_i += img.size
+    if n_w == 0 or n_i == 0:
+        raise ValueError("no training steps to compute normalisation statistics from")
+    w_mean = w_sum / n_w
+    w_std = np.sqrt(np.maximum(w_sq / n_w - w_mean**2, 0.0))
+    i_mean = i_sum / n_i
+    i_std = float(np.sqrt(max(i_sq / n_i - i_mean**2, 0.0)))
+    return NormStats(w_mean, np.maximum(w_std, std_floor), i_mean, max(i_std, std_floor))

@@ -1,0 +1,91 @@
+"""The layout of a demonstration store (zarr v3, Diffusion Policy's ReplayBuffer layout).
+
+```
+<store>/                          root attrs: format, format_version, image_size, control_hz, ...
+  data/<key>                      per-step arrays, all episodes concatenated along axis 0
+  meta/episode_ends   (E,) int64  end index (exclusive) of each episode; written LAST
+  meta/episodes/<field> (E, ...)  per-episode metadata (EPISODE_FIELDS)
+  meta/failed_attempts/<field>    one row per failed attempt (FAILED_FIELDS); `attempt` written last
+  meta/start_poses/{train,val,test} (n, 4) float64   the planned start poses; attrs: planner config
+```
+
+An episode is committed when its end index is appended to ``meta/episode_ends``. Anything beyond
+(data longer than ``episode_ends[-1]``, metadata rows beyond ``len(episode_ends)``) is the
+uncommitted tail of an interrupted write: readers ignore it and a writer truncates it on open.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+FORMAT = "connector_bc.demos"
+FORMAT_VERSION = 1
+
+SPLITS = ("train", "val")
+POSE_SETS = ("train", "val", "test")
+SOURCES = ("expert", "spacemouse", "keyboard")
+
+
+@dataclass(frozen=True)
+class Column:
+    """One array of the store: dtype and the shape after the leading (time or row) axis."""
+
+    dtype: str
+    trailing: tuple[int, ...] = ()
+    doc: str = ""
+
+    def np_dtype(self) -> np.dtype:
+        return np.dtype(self.dtype) if self.dtype != "str" else np.dtypes.StringDType()
+
+
+# Per-step keys. "image" trailing shape is (H, W), taken from the root attribute image_size.
+IMAGE = (-1, -1)
+STEP_KEYS: dict[str, Column] = {
+    "wrench": Column("float32", (6,), "measured wrench (Fx,Fy,Fz,Tx,Ty,Tz), tool frame, N and N.m"),
+    "image": Column("uint8", IMAGE, "grayscale camera image (H, W)"),
+    "action": Column("float32", (6,), "target wrench chosen after observing this step, in [-1, 1]"),
+    "time": Column("float64", (), "sim time of the observation, s"),
+    "privileged_pose": Column("float32", (4,), "true (dx,dy,dz,dyaw) of the plug tip; analysis only"),
+}
+
+# Per-episode metadata, meta/episodes/<field>.
+EPISODE_FIELDS: dict[str, Column] = {
+    "connector": Column("str"),
+    "setup": Column("str"),
+    "source": Column("str", doc="expert | spacemouse | keyboard"),
+    "split": Column("str", doc="train | val"),
+    "pose_index": Column("int64", doc="row of meta/start_poses/<split> this episode started from"),
+    "start_pose": Column("float64", (4,), "(dx, dy, dz, dyaw), socket frame, m and rad"),
+    "success": Column("bool"),
+    "steps": Column("int64"),
+    "seed": Column("int64", doc="controller seed of the recorded attempt"),
+    "attempt": Column("int64", doc="0 for a first try; n after n failed attempts at this pose"),
+}
+
+# Failed attempts, meta/failed_attempts/<field>. Never training data, always counted.
+FAILED_FIELDS: dict[str, Column] = {
+    "split": Column("str"),
+    "pose_index": Column("int64"),
+    "start_pose": Column("float64", (4,)),
+    "failure": Column("str", doc="jammed | missed | timeout | force_limit | unknown"),
+    "steps": Column("int64"),
+    "seed": Column("int64"),
+    "source": Column("str"),
+    "attempt": Column("int64"),  # written last: the commit column of this table
+}
+FAILED_COMMIT = "attempt"
+
+STEP_CHUNK = 4096  # time steps per chunk for the small per-step keys
+META_CHUNK = 1024
+
+
+def image_chunk_len(height: int, width: int, target_bytes: int = 3 << 20) -> int:
+    """Frames per image chunk: a power of two in [32, 512] close to ``target_bytes`` per chunk.
+
+    96x96 -> 256 frames (2.4 MB), 224x224 -> 64 frames (3.2 MB): a history window of k <= 32
+    frames touches at most two chunks.
+    """
+    frames = max(1, target_bytes // max(1, height * width))
+    return int(np.clip(2 ** int(np.round(np.log2(frames))), 32, 512))

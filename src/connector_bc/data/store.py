@@ -1,0 +1,297 @@
+"""An append-safe zarr v3 store of demonstrations (Diffusion Policy's ReplayBuffer layout).
+
+See :mod:`connector_bc.data.schema` for the layout. Write order per episode: every ``data/<key>``,
+then every ``meta/episodes/<field>``, then ``meta/episode_ends`` (the commit). Zarr's local store
+writes each chunk and metadata document atomically (temp file + rename), so a crash, SIGKILL or
+Ctrl-C at any point leaves at most an uncommitted tail, which readers ignore and
+``DemoStore.open(path, mode="a")`` truncates.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import zarr
+
+from connector_bc.data import schema
+
+
+class StoreError(RuntimeError):
+    """The path is not a demonstration store this version can read or write."""
+
+
+@dataclass(frozen=True)
+class EpisodeMeta:
+    """Per-episode metadata; ``steps`` is taken from the data when the episode is added."""
+
+    connector: str
+    setup: str
+    source: str
+    split: str
+    pose_index: int
+    start_pose: tuple[float, float, float, float]
+    success: bool = True
+    seed: int = 0
+    attempt: int = 0
+
+    def __post_init__(self) -> None:
+        if self.split not in schema.SPLITS:
+            raise ValueError(f"split must be one of {schema.SPLITS}, got {self.split!r}")
+        if self.source not in schema.SOURCES:
+            raise ValueError(f"source must be one of {schema.SOURCES}, got {self.source!r}")
+        if len(self.start_pose) != 4:
+            raise ValueError(f"start_pose must be (dx, dy, dz, dyaw), got {self.start_pose!r}")
+
+
+@dataclass(frozen=True)
+class FailedAttempt:
+    """One attempt that did not insert: counted and kept, never used as training data."""
+
+    split: str
+    pose_index: int
+    start_pose: tuple[float, float, float, float]
+    failure: str
+    steps: int
+    seed: int
+    source: str
+    attempt: int
+
+
+def read_column(arr: zarr.Array, n: int | None = None) -> np.ndarray:
+    """arr[:n] as numpy; variable-length strings come back as a fixed-width ``<U`` array."""
+    values = np.asarray(arr[:n] if n is not None else arr[:])
+    if values.dtype.kind in ("T", "O"):
+        values = np.array(values.tolist(), dtype=str)
+    return values
+
+
+def _append(arr: zarr.Array, values: np.ndarray) -> None:
+    n = arr.shape[0]
+    arr.resize((n + len(values), *arr.shape[1:]))
+    arr[n:] = values
+
+
+def _create(group: zarr.Group, name: str, col: schema.Column, trailing: tuple[int, ...], chunk: int):
+    return group.create_array(
+        name, shape=(0, *trailing), chunks=(chunk, *trailing), dtype=col.np_dtype() if col.dtype != "str" else str
+    )
+
+
+class DemoStore:
+    """Reader/writer of a demonstration store. Use :meth:`create` or :meth:`open`."""
+
+    def __init__(self, root: zarr.Group, path: Path, writable: bool) -> None:
+        self._root = root
+        self.path = path
+        self.writable = writable
+        self._ends = np.asarray(root["meta/episode_ends"][:], dtype=np.int64)
+
+    # -- construction -----------------------------------------------------------------------
+    @classmethod
+    def create(
+        cls, path: str | Path, *, image_size: tuple[int, int], attrs: Mapping[str, Any] | None = None
+    ) -> DemoStore:
+        """Create an empty store at ``path`` (which must not exist)."""
+        path = Path(path)
+        if path.exists():
+            raise StoreError(f"{path} already exists; open it with mode='a' to append")
+        height, width = (int(v) for v in image_size)
+        root = zarr.open_group(path, mode="w-")
+        data = root.create_group("data")
+        meta = root.create_group("meta")
+        for key, col in schema.STEP_KEYS.items():
+            if key == "image":
+                _create(data, key, col, (height, width), schema.image_chunk_len(height, width))
+            else:
+                _create(data, key, col, col.trailing, schema.STEP_CHUNK)
+        episodes = meta.create_group("episodes")
+        for name, col in schema.EPISODE_FIELDS.items():
+            _create(episodes, name, col, col.trailing, schema.META_CHUNK)
+        failed = meta.create_group("failed_attempts")
+        for name, col in schema.FAILED_FIELDS.items():
+            _create(failed, name, col, col.trailing, schema.META_CHUNK)
+        poses = meta.create_group("start_poses")
+        for name in schema.POSE_SETS:
+            poses.create_array(name, shape=(0, 4), chunks=(1, 4), dtype="float64")
+        meta.create_array("episode_ends", shape=(0,), chunks=(schema.META_CHUNK,), dtype="int64")
+        root.attrs.update(
+            {
+                **dict(attrs or {}),
+                "format": schema.FORMAT,
+                "format_version": schema.FORMAT_VERSION,
+                "image_size": [height, width],
+            }
+        )
+        return cls(root, path, writable=True)
+
+    @classmethod
+    def open(cls, path: str | Path, mode: str = "r") -> DemoStore:
+        """Open a store read-only (``"r"``) or for appending (``"a"``, truncates an uncommitted tail)."""
+        path = Path(path)
+        if mode not in ("r", "a"):
+            raise ValueError(f"mode must be 'r' or 'a', got {mode!r}")
+        if not (path / "zarr.json").exists():
+            raise StoreError(f"{path} is not a zarr store (no zarr.json)")
+        root = zarr.open_group(path, mode="r" if mode == "r" else "r+")
+        version = root.attrs.get("format_version")
+        if not isinstance(version, int) or version > schema.FORMAT_VERSION:
+            raise StoreError(
+                f"{path}: format_version {version!r} is not readable by this version "
+                f"(supports <= {schema.FORMAT_VERSION})"
+            )
+        store = cls(root, path, writable=mode == "a")
+        if mode == "a":
+            store.truncate_uncommitted()
+        return store
+
+    # -- properties ---------------------------------------------------------------------------
+    @property
+    def attrs(self) -> dict[str, Any]:
+        return dict(self._root.attrs)
+
+    @property
+    def image_size(self) -> tuple[int, int]:
+        h, w = self._root.attrs["image_size"]
+        return int(h), int(w)
+
+    @property
+    def episode_ends(self) -> np.ndarray:
+        return self._ends.copy()
+
+    @property
+    def n_episodes(self) -> int:
+        return len(self._ends)
+
+    @property
+    def n_steps(self) -> int:
+        return int(self._ends[-1]) if len(self._ends) else 0
+
+    @property
+    def episode_lengths(self) -> np.ndarray:
+        return np.diff(self._ends, prepend=0)
+
+    def array(self, name: str) -> zarr.Array:
+        """The raw zarr array, e.g. ``"data/image"`` (may include an uncommitted tail)."""
+        return self._root[name]
+
+    # -- writing ------------------------------------------------------------------------------
+    def add_episode(self, data: Mapping[str, np.ndarray], meta: EpisodeMeta) -> int:
+        """Append one complete episode; returns its index. ``data`` holds every key of STEP_KEYS."""
+        self._require_writable()
+        missing = set(schema.STEP_KEYS) - set(data)
+        if missing:
+            raise ValueError(f"episode is missing keys {sorted(missing)}")
+        steps = len(data["action"])
+        if steps == 0:
+            raise ValueError("cannot add an empty episode")
+        arrays = {}
+        for key, col in schema.STEP_KEYS.items():
+            value = np.asarray(data[key], dtype=col.dtype)
+            trailing = self.image_size if key == "image" else col.trailing
+            if value.shape != (steps, *trailing):
+                raise ValueError(f"data[{key!r}] has shape {value.shape}, expected {(steps, *trailing)}")
+            arrays[key] = value
+        for key, value in arrays.items():
+            _append(self._root[f"data/{key}"], value)
+        row = {**asdict(meta), "steps": steps}
+        self._append_row("meta/episodes", schema.EPISODE_FIELDS, row)
+        end = self.n_steps + steps
+        _append(self._root["meta/episode_ends"], np.array([end], dtype=np.int64))  # the commit
+        self._ends = np.append(self._ends, end)
+        return self.n_episodes - 1
+
+    def add_failed_attempt(self, failed: FailedAttempt) -> None:
+        """Record one failed attempt (the ``attempt`` column is written last, as the commit)."""
+        self._require_writable()
+        self._append_row("meta/failed_attempts", schema.FAILED_FIELDS, asdict(failed))
+
+    def set_start_poses(self, poses: Mapping[str, np.ndarray], config: Mapping[str, Any]) -> None:
+        """Save the planned start-pose sets (train/val/test) and the planner config that made them."""
+        self._require_writable()
+        meta = self._root["meta"]
+        group = meta.require_group("start_poses")
+        for name in schema.POSE_SETS:
+            value = np.asarray(poses[name], dtype=np.float64).reshape(-1, 4)
+            if name in group:
+                del group[name]
+            group.create_array(name, shape=value.shape, chunks=(max(1, len(value)), 4), dtype="float64")
+            if len(value):
+                group[name][:] = value
+        group.attrs.update({"planner": dict(config)})
+
+    def _append_row(self, group: str, fields: Mapping[str, schema.Column], row: Mapping[str, Any]) -> None:
+        for name, col in fields.items():  # dict order; the last field is the table's commit
+            value = np.asarray([row[name]], dtype=col.np_dtype())
+            _append(self._root[f"{group}/{name}"], value.reshape(1, *col.trailing))
+
+    def truncate_uncommitted(self) -> dict[str, int]:
+        """Drop anything written after the last commit; returns {array: rows dropped}."""
+        self._require_writable()
+        dropped: dict[str, int] = {}
+
+        def cut(name: str, length: int) -> None:
+            arr = self._root[name]
+            if arr.shape[0] > length:
+                dropped[name] = arr.shape[0] - length
+                arr.resize((length, *arr.shape[1:]))
+
+        for key in schema.STEP_KEYS:
+            cut(f"data/{key}", self.n_steps)
+        for name in schema.EPISODE_FIELDS:
+            cut(f"meta/episodes/{name}", self.n_episodes)
+        n_failed = self._root[f"meta/failed_attempts/{schema.FAILED_COMMIT}"].shape[0]
+        for name in schema.FAILED_FIELDS:
+            cut(f"meta/failed_attempts/{name}", n_failed)
+        return dropped
+
+    def _require_writable(self) -> None:
+        if not self.writable:
+            raise StoreError(f"{self.path} is open read-only")
+
+    # -- reading ------------------------------------------------------------------------------
+    def episode_slice(self, index: int) -> slice:
+        if not 0 <= index < self.n_episodes:
+            raise IndexError(f"episode {index} out of range (store has {self.n_episodes})")
+        start = int(self._ends[index - 1]) if index else 0
+        return slice(start, int(self._ends[index]))
+
+    def episode(self, index: int, keys: tuple[str, ...] = tuple(schema.STEP_KEYS)) -> dict[str, np.ndarray]:
+        """All per-step arrays of one committed episode."""
+        sl = self.episode_slice(index)
+        return {key: np.asarray(self._root[f"data/{key}"][sl]) for key in keys}
+
+    def step_data(self, key: str) -> np.ndarray:
+        """One per-step key over all committed episodes, as a numpy array (T_total, ...)."""
+        return np.asarray(self._root[f"data/{key}"][: self.n_steps])
+
+    def episodes_table(self) -> dict[str, np.ndarray]:
+        """meta/episodes/<field> for the committed episodes."""
+        n = self.n_episodes
+        return {name: read_column(self._root[f"meta/episodes/{name}"], n) for name in schema.EPISODE_FIELDS}
+
+    def failed_table(self) -> dict[str, np.ndarray]:
+        n = self._root[f"meta/failed_attempts/{schema.FAILED_COMMIT}"].shape[0]
+        return {name: read_column(self._root[f"meta/failed_attempts/{name}"], n) for name in schema.FAILED_FIELDS}
+
+    def start_poses(self) -> dict[str, np.ndarray]:
+        """The planned start poses per set; empty (0, 4) arrays when none were saved."""
+        group = self._root["meta"].get("start_poses")
+        out = {name: np.zeros((0, 4)) for name in schema.POSE_SETS}
+        if group is not None:
+            out.update({name: np.asarray(group[name][:]) for name in schema.POSE_SETS if name in group})
+        return out
+
+    def planner_config(self) -> dict[str, Any] | None:
+        group = self._root["meta"].get("start_poses")
+        return None if group is None else dict(group.attrs.get("planner", {})) or None
+
+    def split_indices(self, split: str) -> np.ndarray:
+        """Indices of the committed episodes of one split, in store order."""
+        if split not in schema.SPLITS:
+            raise ValueError(f"split must be one of {schema.SPLITS}, got {split!r}")
+        splits = read_column(self._root["meta/episodes/split"], self.n_episodes)
+        return np.flatnonzero(splits == split)

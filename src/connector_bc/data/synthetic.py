@@ -1,0 +1,56 @@
+"""Synthetic stores for tests and benchmarks (no simulator needed).
+
+Episodes have random lengths, a moving bright blob on a dark image, a smooth random wrench and
+actions in [-1, 1]; step values encode (episode, t) so tests can check which step a sample read:
+``time[t] = t * 0.05`` and ``privileged_pose[t, 0] = episode``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from connector_bc.data.store import DemoStore, EpisodeMeta
+
+
+def synthetic_episode(rng: np.random.Generator, steps: int, image_size: int, episode: int = 0) -> dict[str, np.ndarray]:
+    t = np.arange(steps)
+    yy, xx = np.mgrid[0:image_size, 0:image_size]
+    cx = image_size * (0.3 + 0.4 * t / max(1, steps - 1))
+    img = 40 + 180 * np.exp(-((xx[None] - cx[:, None, None]) ** 2 + (yy[None] - image_size / 2) ** 2) / (0.02 * image_size**2))
+    img = img + rng.normal(0, 5, img.shape)
+    scale = np.array([2.0, 2.0, 5.0, 1e-3, 1e-3, 1e-3])
+    wrench = np.cumsum(rng.normal(0, 0.1, (steps, 6)), axis=0) * scale
+    return {
+        "wrench": wrench.astype(np.float32),
+        "image": np.clip(img, 0, 255).astype(np.uint8),
+        "action": np.tanh(rng.normal(0, 1, (steps, 6))).astype(np.float32),
+        "time": t * 0.05,
+        "privileged_pose": np.column_stack([np.full(steps, episode), t, np.zeros(steps), np.zeros(steps)]).astype(np.float32),
+    }
+
+
+def write_synthetic_store(
+    path: str | Path,
+    *,
+    n_train: int = 4,
+    n_val: int = 2,
+    image_size: int = 32,
+    steps: tuple[int, int] = (20, 40),
+    seed: int = 0,
+) -> DemoStore:
+    """A valid store with ``n_train`` + ``n_val`` episodes of ``steps[0] <= T < steps[1]`` steps."""
+    rng = np.random.default_rng(seed)
+    store = DemoStore.create(path, image_size=(image_size, image_size), attrs={"connector": "synthetic", "setup": "none"})
+    poses = {"train": rng.uniform(-1e-3, 1e-3, (n_train, 4)), "val": rng.uniform(-1e-3, 1e-3, (n_val, 4)), "test": np.zeros((3, 4))}
+    store.set_start_poses(poses, {"synthetic": True, "seed": seed})
+    splits = ["train"] * n_train + ["val"] * n_val
+    index = {"train": 0, "val": 0}
+    for e, split in enumerate(splits):
+        data = synthetic_episode(rng, int(rng.integers(*steps)), image_size, episode=e)
+        i = index[split]
+        index[split] += 1
+        meta = EpisodeMeta("synthetic", "none", "expert", split, i, tuple(poses[split][i]), seed=e)
+        store.add_episode(data, meta)
+    return store
