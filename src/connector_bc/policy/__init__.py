@@ -1,0 +1,53 @@
+"""Policy models (paper §III-A): vision and sensor backbones, action heads, presets, checkpoints,
+the rollout runtime and ONNX export.
+
+=====================  ===========================================================
+module                 contents
+=====================  ===========================================================
+``vision``             VisionConfig, VISION_BACKBONES (25 torchvision + small_cnn)
+``sensor``             SensorConfig, SENSOR_BACKBONES (feedforward, lstm, cnn1d, rocket)
+``heads``              HeadConfig, ACTION_HEADS (feedforward, transformer_encoder/full)
+``model``              PolicyConfig, PolicyNetwork, count_parameters, flops_per_step
+``presets``            PRESETS (cpu, paper, tiny), get_preset
+``runtime``            BCPolicy, NormStats, batch key constants
+``checkpoint``         save_checkpoint, load_network, CheckpointError
+``export``             export_onnx, onnx_session
+=====================  ===========================================================
+
+Names are re-exported lazily, so importing the package does not import torch.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+_EXPORTS = {
+    "VisionConfig": "vision",
+    "VISION_BACKBONES": "vision",
+    "SensorConfig": "sensor",
+    "SENSOR_BACKBONES": "sensor",
+    "HeadConfig": "heads",
+    "ACTION_HEADS": "heads",
+    "PolicyConfig": "model",
+    "PolicyNetwork": "model",
+    "count_parameters": "model",
+    "PRESETS": "presets",
+    "get_preset": "presets",
+    "BCPolicy": "runtime",
+    "NormStats": "runtime",
+    "OBS_IMAGES": "runtime",
+    "OBS_WRENCH": "runtime",
+    "OBS_MASK": "runtime",
+    "ACTION": "runtime",
+    "ACTION_MASK": "runtime",
+    "CheckpointError": "checkpoint",
+    "export_onnx": "export",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str):
+    if name not in _EXPORTS:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(importlib.import_module(f"{__name__}.{_EXPORTS[name]}"), name)

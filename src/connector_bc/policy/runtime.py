@@ -1,0 +1,213 @@
+"""The policy runtime: normalisation + history buffer + network (LeRobot-style contract).
+
+:class:`BCPolicy` is a Controller (docs/ARCHITECTURE.md): ``reset()``, then
+``select_action(obs, info=None)`` once per 20 Hz step, with ``obs = {"image": uint8 (H, W),
+"wrench": float32 (6,)}`` raw (N, N.m). It z-normalises the observation, appends it to a k-step
+history (oldest first), predicts the h x 6 chunk and returns its **first** action, clipped to
+[-1, 1] (receding horizon: it re-plans every step, as the paper does). ``info`` is ignored.
+
+History masking at the start of an episode: the paper masks the missing steps with zeros,
+``w_{t<0} = 0, I_{t<0} = 0``. Here the missing entries are zero **after normalisation** (i.e. the
+training mean), for images and wrenches alike, the same value the sampler pads with, so that a
+padded step carries no signal in the space the network sees. A raw zero would be an extreme input
+after z-normalisation (torques are ~1e-3 N.m).
+
+Training: ``forward(batch) -> (loss, metrics)``, MSE over the horizon (paper eq. 4) on the sampler
+layout (docs/ARCHITECTURE.md), ignoring ``action.mask == False`` targets and zeroing
+``observation.mask == False`` inputs. The batch is never mutated.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+
+from connector_bc.policy.model import ACTION_DIM, WRENCH_DIM, PolicyConfig, PolicyNetwork
+
+OBS_IMAGES = "observation.images"  # (B, k, H, W) float32, z-normalised
+OBS_WRENCH = "observation.wrench"  # (B, k, 6) float32, z-normalised
+OBS_MASK = "observation.mask"  # (B, k) bool, True where the step is real
+ACTION = "action"  # (B, h, 6) float32 in [-1, 1]
+ACTION_MASK = "action.mask"  # (B, h) bool, True where the target is real
+ACTION_NAMES = ("fx", "fy", "fz", "tx", "ty", "tz")
+
+
+@dataclass
+class NormStats:
+    """z-normalisation statistics from the training set, in raw units."""
+
+    wrench_mean: tuple[float, ...] = (0.0,) * WRENCH_DIM
+    """Per-dimension mean of the wrench (Fx, Fy, Fz in N; Tx, Ty, Tz in N.m)."""
+    wrench_std: tuple[float, ...] = (1.0,) * WRENCH_DIM
+    """Per-dimension standard deviation of the wrench."""
+    image_mean: float = 127.5
+    """Scalar mean of the uint8 pixel values (0..255)."""
+    image_std: float = 127.5
+    """Scalar standard deviation of the uint8 pixel values."""
+
+    def __post_init__(self) -> None:
+        self.wrench_mean = tuple(float(v) for v in self.wrench_mean)
+        self.wrench_std = tuple(float(v) for v in self.wrench_std)
+        self.image_mean, self.image_std = float(self.image_mean), float(self.image_std)
+        if len(self.wrench_mean) != WRENCH_DIM or len(self.wrench_std) != WRENCH_DIM:
+            raise ValueError(f"wrench_mean and wrench_std must have {WRENCH_DIM} entries")
+        values = (*self.wrench_mean, *self.wrench_std, self.image_mean, self.image_std)
+        if not all(math.isfinite(v) for v in values):
+            raise ValueError("normalisation statistics must be finite")
+        if min(self.wrench_std) <= 0 or self.image_std <= 0:
+            raise ValueError("standard deviations must be > 0 (floor constant dimensions with a small epsilon)")
+
+    @classmethod
+    def from_data(cls, wrench: np.ndarray, images: np.ndarray, eps: float = 1e-8) -> NormStats:
+        """Statistics of ``wrench (T, 6)`` and ``images (T, H, W) uint8``; std floored at ``eps``."""
+        wrench = np.asarray(wrench, np.float64)
+        images = np.asarray(images)
+        return cls(
+            tuple(wrench.mean(0)),
+            tuple(np.maximum(wrench.std(0), eps)),
+            float(images.mean()),
+            float(max(images.std(), eps)),
+        )
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+class BCPolicy(nn.Module):
+    """Config + normalisation statistics + :class:`PolicyNetwork`, with the history buffer."""
+
+    def __init__(self, config: PolicyConfig, stats: NormStats | None = None, network: PolicyNetwork | None = None) -> None:
+        super().__init__()
+        self.config = config
+        self.stats = stats or NormStats()
+        self.network = network if network is not None else PolicyNetwork(config)
+        self.register_buffer("wrench_mean", torch.tensor(self.stats.wrench_mean), persistent=False)
+        self.register_buffer("wrench_std", torch.tensor(self.stats.wrench_std), persistent=False)
+        self._images: torch.Tensor | None = None  # (k, H, W) normalised history, oldest first
+        self._wrench: torch.Tensor | None = None  # (k, 6)
+        self.reset()
+
+    @property
+    def device(self) -> torch.device:
+        return self.wrench_mean.device
+
+    # ------------------------------------------------------------------ normalisation
+
+    def normalize_images(self, images: np.ndarray | torch.Tensor) -> torch.Tensor:
+        """uint8 pixels (..., H, W) -> z-normalised float32 on the policy's device."""
+        x = torch.as_tensor(images, device=self.device).to(torch.float32)
+        return (x - self.stats.image_mean) / self.stats.image_std
+
+    def normalize_wrench(self, wrench: np.ndarray | torch.Tensor) -> torch.Tensor:
+        """Raw wrench (..., 6) in N / N.m -> z-normalised float32."""
+        x = torch.as_tensor(wrench, device=self.device).to(torch.float32)
+        return (x - self.wrench_mean) / self.wrench_std
+
+    # ------------------------------------------------------------------ rollout
+
+    def reset(self) -> None:
+        """Clear the history: every step is 'missing' (zero in the normalised space)."""
+        c = self.config
+        self._images = torch.zeros(c.history, c.image_size, c.image_size, device=self.device)
+        self._wrench = torch.zeros(c.history, WRENCH_DIM, device=self.device)
+
+    def _check_obs(self, image: np.ndarray, wrench: np.ndarray, lead: tuple[int, ...]) -> None:
+        s = self.config.image_size
+        if tuple(image.shape) != (*lead, s, s):
+            raise ValueError(f"image shape {tuple(image.shape)}, expected {(*lead, s, s)} (image_size={s})")
+        if tuple(wrench.shape) != (*lead, WRENCH_DIM):
+            raise ValueError(f"wrench shape {tuple(wrench.shape)}, expected {(*lead, WRENCH_DIM)}")
+
+    @torch.inference_mode()
+    def select_action(self, obs: dict, info: dict | None = None) -> np.ndarray:
+        """One control step: append ``obs`` to the history, return the first action (6,) float32."""
+        image, wrench = np.asarray(obs["image"]), np.asarray(obs["wrench"], np.float32)
+        self._check_obs(image, wrench, ())
+        if self._images.device != self.device:  # moved with .to() since the last reset
+            self._images, self._wrench = self._images.to(self.device), self._wrench.to(self.device)
+        self._images = torch.cat([self._images[1:], self.normalize_images(image)[None]])  # (k, H, W)
+        self._wrench = torch.cat([self._wrench[1:], self.normalize_wrench(wrench)[None]])  # (k, 6)
+        chunk = self._run(self._images[None], self._wrench[None])[0]  # (h, 6)
+        return chunk[0].clamp(-1.0, 1.0).cpu().numpy().astype(np.float32)
+
+    @torch.inference_mode()
+    def predict_action_chunk(self, obs_history: dict) -> np.ndarray:
+        """The unclipped chunk (h, 6) for a raw history ``{"image": uint8 (k, H, W), "wrench": (k, 6)}``,
+        oldest first (also batched: (B, k, ...) -> (B, h, 6)). Does not touch the rollout history."""
+        image, wrench = np.asarray(obs_history["image"]), np.asarray(obs_history["wrench"], np.float32)
+        batched = image.ndim == 4
+        lead = (image.shape[0], self.config.history) if batched else (self.config.history,)
+        self._check_obs(image, wrench, lead)
+        images, wrenches = self.normalize_images(image), self.normalize_wrench(wrench)
+        if not batched:
+            images, wrenches = images[None], wrenches[None]
+        chunk = self._run(images, wrenches)  # (B, h, 6)
+        chunk = chunk if batched else chunk[0]
+        return chunk.cpu().numpy().astype(np.float32)
+
+    # ------------------------------------------------------------------ training
+
+    def forward(self, batch: dict[str, torch.Tensor]) -> tuple[torch.Tensor, dict[str, float]]:
+        """MSE over the horizon on a normalised batch; returns (loss, metrics)."""
+        images, wrench, target = batch[OBS_IMAGES], batch[OBS_WRENCH], batch[ACTION]
+        if OBS_MASK in batch:  # missing history steps -> 0 in the normalised space
+            keep = batch[OBS_MASK].to(images.dtype)  # (B, k)
+            images = images * keep[:, :, None, None]
+            wrench = wrench * keep[:, :, None]
+        pred = self.network(images, wrench)  # (B, h, 6)
+        err = (pred - target) ** 2  # (B, h, 6)
+        if ACTION_MASK in batch:
+            weight = batch[ACTION_MASK].to(err.dtype)[:, :, None].expand_as(err)  # (B, h, 6)
+        else:
+            weight = torch.ones_like(err)
+        per_dim = (err * weight).sum((0, 1)) / weight.sum((0, 1)).clamp_min(1.0)  # (6,)
+        loss = per_dim.mean()
+        metrics = {"mse": float(loss.detach())}
+        metrics.update({f"mse/{n}": float(v) for n, v in zip(ACTION_NAMES, per_dim.detach())})
+        return loss, metrics
+
+    # ------------------------------------------------------------------ persistence
+
+    def save(self, directory: str | Path) -> Path:
+        from connector_bc.policy.checkpoint import save_checkpoint
+
+        return save_checkpoint(directory, self.config, self.stats.to_dict(), self.network)
+
+    @classmethod
+    def load(cls, directory: str | Path, device: torch.device | str = "cpu") -> BCPolicy:
+        """Load from a checkpoint directory alone (see :mod:`connector_bc.policy.checkpoint`)."""
+        from connector_bc.policy.checkpoint import CheckpointError, load_network
+
+        config, stats, network = load_network(directory)
+        try:
+            norm = NormStats(**stats)
+        except (TypeError, ValueError) as err:
+            raise CheckpointError(f"{directory}: normalization statistics are invalid: {err}") from err
+        return cls(config, norm, network).to(device)
+
+    def _run(self, images: torch.Tensor, wrench: torch.Tensor) -> torch.Tensor:
+        """The network in eval mode (restoring the caller's mode): (B, k, H, W), (B, k, 6) -> (B, h, 6)."""
+        was_training = self.network.training
+        self.network.eval()
+        try:
+            return self.network(images, wrench)
+        finally:
+            self.network.train(was_training)
+
+
+__all__ = [
+    "ACTION",
+    "ACTION_MASK",
+    "ACTION_NAMES",
+    "OBS_IMAGES",
+    "OBS_MASK",
+    "OBS_WRENCH",
+    "ACTION_DIM",
+    "BCPolicy",
+    "NormStats",
+]

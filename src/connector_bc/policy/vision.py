@@ -1,0 +1,305 @@
+"""Vision backbones: the 25 torchvision classifiers of the paper's Table I plus a small CPU CNN.
+
+Every backbone maps the k stacked, z-normalised grayscale frames ``(B, k, H, W)`` to a feature
+vector ``(B, F)``; ``out_features`` is F.
+
+Torchvision image models (paper §III-A): the classifier's last ``Linear`` is replaced by
+``Identity`` (F is read from its ``in_features``) and the first convolution is rebuilt with k input
+channels. Video models (``r3d_18``, ``mc3_18``, ``r2plus1d_18``, ``swin3d_t``) instead take the k
+frames as their time axis, ``(B, 1, k, H, W)``, so their stem is rebuilt with **one** input channel.
+The paper's Table I cannot tell 1 from 3 input channels for the video models (the difference is at
+most 0.04 M, below its rounding); one channel is the faithful reading of "grayscale frames as time".
+
+Pretrained weights come from torchvision's Weights enums (``pretrained="DEFAULT"`` or a member name
+such as ``"IMAGENET1K_V2"``) and the torch hub cache (``$TORCH_HOME/hub/checkpoints``). Nothing is
+downloaded implicitly: when the file is not cached, :class:`PretrainedWeightsNotFoundError` says
+where to put it. A stem adapted from a pretrained RGB stem is initialised with the mean of the RGB
+filters, replicated over the new input channels.
+
+``small_cnn`` (the ``cpu`` preset) is a plain stride-2 3x3 conv stack with a configurable readout:
+``spatial_softmax`` (default; expected (x, y) keypoint per channel, sub-pixel and position-aware,
+because global average pooling threw away the plug's yaw in the feasibility probe), ``flatten``
+(the whole final map) or ``gap`` (global average pooling, for comparison).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal
+from urllib.parse import urlparse
+
+import torch
+from torch import nn
+
+Readout = Literal["spatial_softmax", "flatten", "gap"]
+READOUTS: tuple[str, ...] = ("spatial_softmax", "flatten", "gap")
+
+
+class PretrainedWeightsNotFoundError(FileNotFoundError):
+    """Requested pretrained weights are not in the local torch hub cache."""
+
+
+@dataclass(frozen=True)
+class VisionSpec:
+    """How one registered backbone is built and adapted."""
+
+    kind: Literal["image", "video", "custom"]
+    stem: str = ""  # dotted path of the first convolution (torchvision models)
+    classifier: str = ""  # dotted path of the final Linear, replaced by Identity
+    patch: int = 1  # image_size must be a multiple of this (ViT patch size)
+    build: Callable[[VisionConfig, int, int], VisionBackbone] | None = None  # custom builders
+
+
+@dataclass
+class VisionConfig:
+    """The vision backbone."""
+
+    name: str = "small_cnn"
+    """Registered backbone name (torchvision name or ``small_cnn``)."""
+    pretrained: str | None = None
+    """Torchvision Weights member (``DEFAULT``, ``IMAGENET1K_V1``, ...); None = random init."""
+    channels: tuple[int, ...] = (32, 64, 64, 64)
+    """small_cnn only: output channels of each stride-2 3x3 conv."""
+    readout: Readout = "spatial_softmax"
+    """small_cnn only: spatial_softmax | flatten | gap."""
+
+    def __post_init__(self) -> None:
+        self.channels = tuple(int(c) for c in self.channels)
+        spec = vision_spec(self.name)
+        if self.readout not in READOUTS:
+            raise ValueError(f"unknown readout {self.readout!r}; known: {', '.join(READOUTS)}")
+        if not self.channels or min(self.channels) < 1:
+            raise ValueError(f"channels must be a non-empty tuple of positive ints, got {self.channels}")
+        if self.pretrained is not None and spec.kind == "custom":
+            raise ValueError(f"{self.name!r} has no pretrained weights; set pretrained=None")
+
+
+def _build_torchvision(cfg: VisionConfig, frames: int, image_size: int) -> VisionBackbone:
+    return TorchvisionBackbone(cfg, frames, image_size)
+
+
+def _build_small_cnn(cfg: VisionConfig, frames: int, image_size: int) -> VisionBackbone:
+    return SmallCNN(frames, cfg.channels, cfg.readout, image_size)
+
+
+_REGNET = dict(stem="stem.0", classifier="fc")
+_RESNET = dict(stem="conv1", classifier="fc")
+_DENSENET = dict(stem="features.conv0", classifier="classifier")
+_EFFNET = dict(stem="features.0.0", classifier="classifier.1")
+_VIDEO_RESNET = dict(stem="stem.0", classifier="fc")
+
+VISION_BACKBONES: dict[str, VisionSpec] = {
+    **{
+        f"regnet_{v}_{s}": VisionSpec("image", **_REGNET)
+        for v in ("x", "y")
+        for s in ("1_6gf", "3_2gf", "8gf", "16gf", "32gf")
+    },
+    "densenet121": VisionSpec("image", **_DENSENET),
+    "densenet169": VisionSpec("image", **_DENSENET),
+    "densenet201": VisionSpec("image", **_DENSENET),
+    "efficientnet_v2_s": VisionSpec("image", **_EFFNET),
+    "efficientnet_v2_m": VisionSpec("image", **_EFFNET),
+    "resnet18": VisionSpec("image", **_RESNET),
+    "resnet34": VisionSpec("image", **_RESNET),
+    "resnet50": VisionSpec("image", **_RESNET),
+    "vit_b_32": VisionSpec("image", stem="conv_proj", classifier="heads.head", patch=32),
+    "swin_t": VisionSpec("image", stem="features.0.0", classifier="head"),
+    "convnext_tiny": VisionSpec("image", stem="features.0.0", classifier="classifier.2"),
+    "r3d_18": VisionSpec("video", **_VIDEO_RESNET),
+    "mc3_18": VisionSpec("video", **_VIDEO_RESNET),
+    "r2plus1d_18": VisionSpec("video", **_VIDEO_RESNET),
+    "swin3d_t": VisionSpec("video", stem="patch_embed.proj", classifier="head"),
+    "small_cnn": VisionSpec("custom", build=_build_small_cnn),
+}
+"""name -> spec. The 25 torchvision names of Table I plus ``small_cnn``."""
+
+TORCHVISION_BACKBONES: tuple[str, ...] = tuple(n for n, s in VISION_BACKBONES.items() if s.kind != "custom")
+
+
+def vision_spec(name: str) -> VisionSpec:
+    try:
+        return VISION_BACKBONES[name]
+    except KeyError:
+        raise ValueError(f"unknown vision backbone {name!r}; known: {', '.join(VISION_BACKBONES)}") from None
+
+
+def build_vision_backbone(cfg: VisionConfig, frames: int, image_size: int) -> VisionBackbone:
+    """Build the backbone for ``frames`` (= k) stacked frames of ``image_size`` px."""
+    spec = vision_spec(cfg.name)
+    if image_size % spec.patch:
+        raise ValueError(f"{cfg.name} needs image_size divisible by {spec.patch}, got {image_size}")
+    return (spec.build or _build_torchvision)(cfg, frames, image_size)
+
+
+class VisionBackbone(nn.Module):
+    """Base: ``forward(images (B, k, H, W)) -> (B, out_features)``."""
+
+    out_features: int
+
+
+# --------------------------------------------------------------------------- torchvision
+
+
+def resolve_weights(name: str, pretrained: str):
+    """The torchvision Weights enum member for ``name``; unknown members list the known ones."""
+    from torchvision.models import get_model_weights
+
+    enum = get_model_weights(name)
+    try:
+        return enum[pretrained]
+    except KeyError:
+        known = ", ".join(enum.__members__)
+        raise ValueError(f"unknown weights {pretrained!r} for {name}; known: {known}") from None
+
+
+def cached_weights_path(weights) -> Path:
+    """Where torch hub caches ``weights`` (``$TORCH_HOME/hub/checkpoints/<file>``)."""
+    return Path(torch.hub.get_dir()) / "checkpoints" / os.path.basename(urlparse(weights.url).path)
+
+
+def _require_cached(name: str, weights) -> None:
+    path = cached_weights_path(weights)
+    if not path.is_file():
+        raise PretrainedWeightsNotFoundError(
+            f"pretrained weights {weights} for {name} are not cached and are never downloaded "
+            f"implicitly. Download {weights.url} and put it at {path} "
+            f"(the cache is $TORCH_HOME/hub/checkpoints; TORCH_HOME is "
+            f"{os.environ.get('TORCH_HOME', 'unset, default ~/.cache/torch')}), "
+            f"or set pretrained=None."
+        )
+
+
+def adapt_stem(model: nn.Module, path: str, in_channels: int, from_rgb_mean: bool) -> nn.Module:
+    """Replace the conv at ``path`` with one taking ``in_channels``; returns the new conv.
+
+    With ``from_rgb_mean`` the new filters are the mean of the old filters over their input
+    channels (the RGB filters of a pretrained stem), replicated to ``in_channels``.
+    """
+    old = model.get_submodule(path)
+    if not isinstance(old, (nn.Conv2d, nn.Conv3d)):
+        raise TypeError(f"{path} is {type(old).__name__}, expected a convolution")
+    new = type(old)(
+        in_channels,
+        old.out_channels,
+        kernel_size=old.kernel_size,
+        stride=old.stride,
+        padding=old.padding,
+        dilation=old.dilation,
+        groups=old.groups,
+        bias=old.bias is not None,
+        padding_mode=old.padding_mode,
+        device=old.weight.device,
+        dtype=old.weight.dtype,
+    )
+    if from_rgb_mean:
+        with torch.no_grad():
+            mean = old.weight.mean(dim=1, keepdim=True)  # (out, 1, *kernel)
+            new.weight.copy_(mean.expand_as(new.weight))
+            if old.bias is not None:
+                new.bias.copy_(old.bias)
+    _set_submodule(model, path, new)
+    return new
+
+
+def _set_submodule(model: nn.Module, path: str, module: nn.Module) -> None:
+    parent_path, _, leaf = path.rpartition(".")
+    parent = model.get_submodule(parent_path) if parent_path else model
+    setattr(parent, leaf, module)
+
+
+class TorchvisionBackbone(VisionBackbone):
+    """A torchvision classifier without its classifier, stem adapted to the stacked frames."""
+
+    def __init__(self, cfg: VisionConfig, frames: int, image_size: int) -> None:
+        super().__init__()
+        from torchvision.models import get_model
+
+        spec = vision_spec(cfg.name)
+        kwargs: dict = {}
+        if spec.patch > 1:  # ViT's positional embedding depends on the image size
+            kwargs["image_size"] = image_size
+        weights = None
+        if cfg.pretrained is not None:
+            weights = resolve_weights(cfg.name, cfg.pretrained)
+            _require_cached(cfg.name, weights)
+        net = get_model(cfg.name, weights=weights, **kwargs)
+        head = net.get_submodule(spec.classifier)
+        if not isinstance(head, nn.Linear):
+            raise TypeError(f"{cfg.name}.{spec.classifier} is {type(head).__name__}, expected Linear")
+        self.out_features = head.in_features
+        _set_submodule(net, spec.classifier, nn.Identity())
+        self.video = spec.kind == "video"
+        adapt_stem(net, spec.stem, 1 if self.video else frames, from_rgb_mean=weights is not None)
+        self.net = net
+
+    def forward(self, images: torch.Tensor) -> torch.Tensor:
+        # images: (B, k, H, W) -> video models see (B, 1, T=k, H, W)
+        x = images.unsqueeze(1) if self.video else images
+        return self.net(x)  # (B, F)
+
+
+# --------------------------------------------------------------------------- small CNN
+
+
+class SpatialSoftmax(nn.Module):
+    """Expected image coordinates of each channel's softmax: (B, C, H, W) -> (B, 2C) in [-1, 1]."""
+
+    def __init__(self, height: int, width: int) -> None:
+        super().__init__()
+        ys, xs = torch.meshgrid(torch.linspace(-1, 1, height), torch.linspace(-1, 1, width), indexing="ij")
+        self.register_buffer("pos", torch.stack([xs.flatten(), ys.flatten()], dim=1), persistent=False)  # (HW, 2)
+        self.log_temperature = nn.Parameter(torch.zeros(()))
+
+    def forward(self, feat: torch.Tensor) -> torch.Tensor:
+        b, c = feat.shape[:2]
+        attn = torch.softmax(feat.flatten(2) / self.log_temperature.exp(), dim=-1)  # (B, C, HW)
+        return (attn @ self.pos).reshape(b, 2 * c)  # (B, C, 2) -> (B, 2C)
+
+
+class SmallCNN(VisionBackbone):
+    """Stride-2 3x3 convs + GroupNorm + ReLU, then the chosen readout."""
+
+    def __init__(self, frames: int, channels: tuple[int, ...], readout: str, image_size: int) -> None:
+        super().__init__()
+        layers: list[nn.Module] = []
+        prev, size = frames, image_size
+        for c in channels:
+            layers += [nn.Conv2d(prev, c, 3, stride=2, padding=1), nn.GroupNorm(math.gcd(8, c), c), nn.ReLU()]
+            prev, size = c, (size - 1) // 2 + 1
+        self.convs = nn.Sequential(*layers)
+        self.readout_name = readout
+        if readout == "spatial_softmax":
+            self.readout: nn.Module = SpatialSoftmax(size, size)
+            self.out_features = 2 * prev
+        elif readout == "flatten":
+            self.readout = nn.Flatten()
+            self.out_features = prev * size * size
+        else:
+            self.readout = nn.Sequential(nn.AdaptiveAvgPool2d(1), nn.Flatten())
+            self.out_features = prev
+
+    def forward(self, images: torch.Tensor) -> torch.Tensor:
+        return self.readout(self.convs(images))  # (B, k, H, W) -> (B, C', h', w') -> (B, F)
+
+
+__all__ = [
+    "READOUTS",
+    "TORCHVISION_BACKBONES",
+    "VISION_BACKBONES",
+    "PretrainedWeightsNotFoundError",
+    "SmallCNN",
+    "SpatialSoftmax",
+    "TorchvisionBackbone",
+    "VisionBackbone",
+    "VisionConfig",
+    "VisionSpec",
+    "adapt_stem",
+    "build_vision_backbone",
+    "cached_weights_path",
+    "resolve_weights",
+    "vision_spec",
+]
