@@ -159,3 +159,18 @@ def test_norm_stats():
         NormStats(wrench_std=(1, 1, 1, 1, 1, 0))
     with pytest.raises(ValueError, match="6 entries"):
         NormStats(wrench_mean=(0, 0))
+
+
+def test_agrees_with_the_data_package():
+    """Batch keys and normalisation statistics are shared with connector_bc.data (the sampler)."""
+    keys = pytest.importorskip("connector_bc.data.keys")
+    normalization = pytest.importorskip("connector_bc.data.normalization")
+    assert (keys.OBS_IMAGES, keys.OBS_WRENCH, keys.OBS_MASK, keys.ACTION, keys.ACTION_MASK) == (
+        OBS_IMAGES, OBS_WRENCH, OBS_MASK, ACTION, ACTION_MASK,
+    )  # fmt: skip
+    theirs = normalization.NormStats([0, 0, -2, 0, 0, 0], [1, 1, 3, 1e-3, 1e-3, 1e-3], 100.0, 50.0)
+    policy = BCPolicy(get_preset("tiny"), theirs)
+    w = np.array([0.5, -1, 2, 1e-3, 0, -2e-3], np.float32)
+    img = np.arange(32 * 32, dtype=np.uint8).reshape(32, 32)
+    np.testing.assert_allclose(policy.normalize_wrench(w).numpy(), theirs.normalize_wrench(w), rtol=1e-6)
+    np.testing.assert_allclose(policy.normalize_images(img).numpy(), theirs.normalize_image(img), rtol=1e-6)

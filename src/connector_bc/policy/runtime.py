@@ -77,14 +77,26 @@ class NormStats:
     def to_dict(self) -> dict:
         return asdict(self)
 
+    @classmethod
+    def coerce(cls, stats: object) -> NormStats:
+        """A NormStats from itself, a mapping with the four fields, or any object with ``to_dict()``
+        returning one (e.g. ``connector_bc.data.normalization.NormStats``)."""
+        if isinstance(stats, cls):
+            return stats
+        data = stats.to_dict() if hasattr(stats, "to_dict") else stats
+        if not isinstance(data, dict):
+            raise TypeError(f"cannot make NormStats from {type(stats).__name__}")
+        return cls(**{k: (tuple(v) if isinstance(v, (list, tuple, np.ndarray)) else v) for k, v in data.items()})
+
 
 class BCPolicy(nn.Module):
     """Config + normalisation statistics + :class:`PolicyNetwork`, with the history buffer."""
 
-    def __init__(self, config: PolicyConfig, stats: NormStats | None = None, network: PolicyNetwork | None = None) -> None:
+    def __init__(self, config: PolicyConfig, stats: object | None = None, network: PolicyNetwork | None = None) -> None:
+        """``stats``: see :meth:`NormStats.coerce`; None = identity wrench stats, image 127.5 / 127.5."""
         super().__init__()
         self.config = config
-        self.stats = stats or NormStats()
+        self.stats = NormStats() if stats is None else NormStats.coerce(stats)
         self.network = network if network is not None else PolicyNetwork(config)
         self.register_buffer("wrench_mean", torch.tensor(self.stats.wrench_mean), persistent=False)
         self.register_buffer("wrench_std", torch.tensor(self.stats.wrench_std), persistent=False)
@@ -185,7 +197,7 @@ class BCPolicy(nn.Module):
 
         config, stats, network = load_network(directory)
         try:
-            norm = NormStats(**stats)
+            norm = NormStats.coerce(stats)
         except (TypeError, ValueError) as err:
             raise CheckpointError(f"{directory}: normalization statistics are invalid: {err}") from err
         return cls(config, norm, network).to(device)
