@@ -16,7 +16,7 @@ Each action is held for one 50 ms step (20 Hz); underneath, a Cartesian force co
 semantics runs at 500 Hz (``force_controller.py``).
 
 ## Observation space
-``Dict(image=Box(0, 255, (H, W), uint8), wrench=Box(-inf, inf, (6,), float32))``
+``Dict(image=Box(0, 255, (H, W), uint8), wrench=Box(-1000, 1000, (6,), float32))``
 
 | key | meaning |
 |---|---|
@@ -74,7 +74,8 @@ FORCE_LIMIT = 50.0  # N: above this, a real housing or its latch would be damage
 # floor well inside those bounds.
 FORCE_NOISE_STD = 0.2  # N
 TORQUE_NOISE_STD = 0.005  # N·m
-SETTLE_TICKS = 20  # ticks to let the servos settle before the sensor is tared
+SETTLE_TICKS = 20
+WRENCH_BOUND = 1000.0  # N or N·m: far beyond the force limit; the servos cannot produce more  # ticks to let the servos settle before the sensor is tared
 
 
 def _yaw_matrix(yaw: float) -> np.ndarray:
@@ -130,7 +131,7 @@ class ConnectorInsertionEnv(gym.Env):
         self.action_space = spaces.Box(-1.0, 1.0, (6,), np.float32)
         self.observation_space = spaces.Dict(
             image=spaces.Box(0, 255, (self.image_size, self.image_size), np.uint8),
-            wrench=spaces.Box(-np.inf, np.inf, (6,), np.float32),
+            wrench=spaces.Box(-WRENCH_BOUND, WRENCH_BOUND, (6,), np.float32),
         )
         self._renderer: mujoco.Renderer | None = None
         self._video_renderer: mujoco.Renderer | None = None

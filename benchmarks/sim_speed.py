@@ -1,0 +1,67 @@
+"""Control steps per second of the twin on one core: physics only and with grayscale rendering.
+
+Target (issue 2): >= 300 steps/s with 96 px rendering, i.e. 15x real time at 20 Hz.
+Each control step is 25 physics ticks of 2 ms with the force controller in Python.
+
+    python benchmarks/sim_speed.py [--steps 600] [--connector car_door]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+
+from connector_bc.sim.env import ConnectorInsertionEnv  # noqa: E402
+from connector_bc.sim.scripted import BlindController, ExpertController  # noqa: E402
+
+
+def measure(connector: str, setup: str, image_size: int | None, steps: int, controller=ExpertController
+            ) -> tuple[float, float]:
+    env = ConnectorInsertionEnv(connector, setup, image_size=image_size or 16)
+    if image_size is None:
+        env._render_gray = lambda: np.zeros((16, 16), np.uint8)  # physics only: skip the camera
+    expert = controller(env.spec_connector)
+    done_steps, episode, contact_steps = 0, 0, 0
+    start = time.perf_counter()
+    while done_steps < steps:
+        obs, info = env.reset(seed=episode)
+        expert.reset()
+        episode += 1
+        done = False
+        while not done and done_steps < steps:
+            obs, _, terminated, truncated, info = env.step(expert.select_action(obs, info))
+            done = terminated or truncated
+            done_steps += 1
+            contact_steps += info["privileged"]["in_contact"]
+    elapsed = time.perf_counter() - start
+    env.close()
+    return done_steps / elapsed, contact_steps / done_steps
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=600)
+    parser.add_argument("--connector", default="car_door")
+    parser.add_argument("--setup", default="car_door")
+    args = parser.parse_args()
+    rows = []
+    cases = [("physics only", None, ExpertController), ("physics, blind", None, BlindController),
+             ("+ 64 px gray", 64, ExpertController), ("+ 96 px gray", 96, ExpertController),
+             ("+ 96 px, blind", 96, BlindController), ("+ 224 px gray", 224, ExpertController)]
+    for label, size, controller in cases:
+        rate, contact = measure(args.connector, args.setup, size, args.steps, controller)
+        rows.append((label, rate, rate / 20.0, contact))
+    print(f"connector={args.connector} setup={args.setup} steps={args.steps} (expert or blind episodes, one process)")
+    print(f"{'mode':<16}{'steps/s':>10}{'x real time':>14}{'in contact':>12}")
+    for label, rate, rt, contact in rows:
+        print(f"{label:<16}{rate:>10.0f}{rt:>14.1f}{100 * contact:>11.0f}%")
+
+
+if __name__ == "__main__":
+    main()
