@@ -1,5 +1,5 @@
-"""Child process for the kill tests: the real `connector-bc collect` with the sim's scripted expert
-(until demos/expert.py lands) that touches MARKER a few steps into attempt MARK_EPISODE and then
+"""Child process for the kill tests: the real `connector-bc collect` with the human-like expert,
+wrapped so that it touches MARKER a few steps into attempt MARK_EPISODE and then
 slows to 20 ms per step, so the parent's signal arrives mid-episode.
 
 usage: collect_child.py MARKER MARK_EPISODE COLLECT_ARGS...
@@ -13,12 +13,11 @@ import connector_bc.demos.commands as cmd
 
 marker, mark_episode, argv = Path(sys.argv[1]), int(sys.argv[2]), sys.argv[3:]
 created = [0]
+real_make_expert = cmd.make_expert
 
 
 def make_expert(env, seed):
-    from connector_bc.sim.scripted import ExpertController
-
-    inner = ExpertController(env.unwrapped.spec_connector)
+    inner = real_make_expert(env, seed)
     index = created[0]
     created[0] += 1
 

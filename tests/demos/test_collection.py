@@ -62,9 +62,6 @@ def test_stop_keeps_completed_episodes(tmp_path):
 
 def test_collect_command_with_the_real_env(tmp_path, monkeypatch, capsys):
     import connector_bc.demos.commands as cmd
-    from connector_bc.sim.scripted import ExpertController
-
-    monkeypatch.setattr(cmd, "make_expert", lambda env, seed: ExpertController(env.unwrapped.spec_connector))
     out = tmp_path / "demos"
     args = ["--connector", "car_door", "--grid", "1,1,2", "--out", str(out), "--image-size", "16", "--val", "1", "--test", "3"]
     assert cmd.collect(args, prog="collect") == 0

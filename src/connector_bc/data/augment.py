@@ -26,8 +26,11 @@ class AugmentConfig:
 
 
 def augment_history(images: np.ndarray, valid: np.ndarray, rng: np.random.Generator, cfg: AugmentConfig) -> np.ndarray:
-    """images (k, H, W) float32 in 0..255, valid (k,) bool -> augmented copy (same map on every frame)."""
+    """images (k, H, W) float32 in 0..255, valid (k,) bool -> augmented in place (same map on every frame)."""
     b = rng.uniform(-cfg.brightness, cfg.brightness)
     c = rng.uniform(1.0, 1.0 + cfg.contrast)
-    m = float(images[valid].mean()) if valid.any() else 0.0
-    return np.clip(m * (1.0 + b) + c * (images - m), 0.0, 255.0).astype(np.float32)
+    m = float(images[valid].mean(dtype=np.float64)) if valid.any() else 0.0
+    # I' = c*I + (m*(1+b) - c*m)
+    np.multiply(images, np.float32(c), out=images)
+    images += np.float32(m * (1.0 + b) - c * m)
+    return np.clip(images, 0.0, 255.0, out=images)

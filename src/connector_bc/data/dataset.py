@@ -165,7 +165,7 @@ class DemoDataset(torch.utils.data.Dataset):
         if self.augmenting:
             rng = np.random.default_rng([self.config.seed, self.epoch, index])
             images = augment_history(images, obs_mask, rng, self.config.augment)
-        images = self.stats.normalize_image(images)
+        images = self.stats.normalize_image(images, out=images)
         wrench = self.stats.normalize_wrench(self._arrays.window("wrench", obs_idx).astype(np.float32))  # (k, 6)
         images[~obs_mask] = 0.0
         wrench[~obs_mask] = 0.0

@@ -39,8 +39,10 @@ class NormStats:
     def normalize_wrench(self, w: np.ndarray) -> np.ndarray:
         return (w - self.wrench_mean) / self.wrench_std
 
-    def normalize_image(self, img: np.ndarray) -> np.ndarray:
-        return (img - np.float32(self.image_mean)) / np.float32(self.image_std)
+    def normalize_image(self, img: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """(img - mean) / std; ``out=img`` normalises a float32 array in place."""
+        out = np.subtract(img, np.float32(self.image_mean), out=out, dtype=np.float32)
+        return np.multiply(out, np.float32(1.0 / self.image_std), out=out)
 
 
 def compute_stats(wrenches: Iterable[np.ndarray], images: Iterable[np.ndarray], std_floor: float = 1e-6) -> NormStats:
@@ -53,17 +55,15 @@ def compute_stats(wrenches: Iterable[np.ndarray], images: Iterable[np.ndarray], 
         w_sum += w.sum(0)
         w_sq += (w**2).sum(0)
         n_w += len(w)
-    i_sum = i_sq = 0.0
-    n_i = 0
+    counts = np.zeros(256, np.int64)  # uint8 histogram: exact and fast
     for img in images:
-        img = np.asarray(img)
-        i_sum += float(img.sum(dtype=np.float64))
-        i_sq += float(np.square(img, dtype=np.float64).sum())
-        n_i += img.size
+        counts += np.bincount(np.asarray(img, np.uint8).reshape(-1), minlength=256)
+    n_i = int(counts.sum())
     if n_w == 0 or n_i == 0:
         raise ValueError("no training steps to compute normalisation statistics from")
     w_mean = w_sum / n_w
     w_std = np.sqrt(np.maximum(w_sq / n_w - w_mean**2, 0.0))
-    i_mean = i_sum / n_i
-    i_std = float(np.sqrt(max(i_sq / n_i - i_mean**2, 0.0)))
+    levels = np.arange(256, dtype=np.float64)
+    i_mean = float(counts @ levels / n_i)
+    i_std = float(np.sqrt(max(counts @ (levels - i_mean) ** 2 / n_i, 0.0)))
     return NormStats(w_mean, np.maximum(w_std, std_floor), i_mean, max(i_std, std_floor))
