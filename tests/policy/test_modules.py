@@ -156,3 +156,18 @@ def test_presets():
     assert (tiny.image_size, tiny.history, tiny.horizon) == (32, 2, 2)
     changed = get_preset("paper", horizon=1)
     assert changed.horizon == 1 and get_preset("paper").horizon == 10  # presets are not mutated
+
+
+def test_every_preset_field_is_overridable_from_the_cli():
+    import tyro
+
+    cfg = tyro.cli(
+        type(get_preset("paper")),
+        default=get_preset("paper"),
+        args=["--vision.name", "small_cnn", "--vision.channels", "16", "16", "--vision.readout", "flatten",
+              "--head.name", "transformer_full", "--sensor.rocket-seed", "3", "--history", "4", "--lr", "3e-4"],
+    )  # fmt: skip
+    assert cfg.vision.channels == (16, 16) and cfg.vision.readout == "flatten"
+    assert (cfg.head.name, cfg.sensor.rocket_seed, cfg.history, cfg.lr) == ("transformer_full", 3, 4, 3e-4)
+    assert cfg.image_size == 224  # untouched fields keep the preset's value
+    assert PolicyNetwork(dataclasses.replace(cfg, image_size=32)).vision.out_features == 16 * 8 * 8

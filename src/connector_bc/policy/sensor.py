@@ -166,15 +166,26 @@ class RocketTransform(nn.Module):
         super()._load_from_state_dict(state_dict, prefix, *args, **kwargs)
         self._groups = self._make_groups(self.lengths.cpu(), self.dilations.cpu(), self.paddings.cpu())
         self._order = None
+        self._indices = None
 
     _order: torch.Tensor | None = None
+    _indices: dict | None = None
+
+    def _index(self, idx: tuple[int, ...], device: torch.device) -> torch.Tensor:
+        """Cached index tensor of one kernel group on ``device``."""
+        if self._indices is None:
+            self._indices = {}
+        key = (idx, device)
+        if key not in self._indices:
+            self._indices[key] = torch.as_tensor(idx, device=device)
+        return self._indices[key]
 
     def forward(self, wrench: torch.Tensor) -> torch.Tensor:
         x = wrench.transpose(1, 2)  # (B, C, k)
         b, k = x.shape[0], self.weights.shape[0]
         feats, order = [], []
         for length, dilation, padding, idx in self._groups:
-            sel = torch.as_tensor(idx, device=x.device)
+            sel = self._index(tuple(idx), x.device)
             w = self.weights.index_select(0, sel)[:, :, :length]  # (n, C, length)
             out = nn.functional.conv1d(x, w, self.biases.index_select(0, sel), padding=padding, dilation=dilation)
             feats += [(out > 0).to(x.dtype).mean(-1), out.amax(-1)]  # 2 x (B, n)
