@@ -97,7 +97,7 @@ def _wait_for(path: Path, proc, timeout=60.0):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGKILL])
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGKILL], ids=["SIGINT", "SIGTERM", "SIGKILL"])
 def test_killing_collect_mid_episode_leaves_a_valid_store(tmp_path, sig):
     out, marker = tmp_path / "demos", tmp_path / "mid"
     proc = _spawn(tmp_path, marker, 2, out)
@@ -158,3 +158,20 @@ def test_sigkill_during_store_writes_leaves_a_valid_store(tmp_path):
     n = store.n_episodes
     assert n >= 3 and all(store.episode(i)["privileged_pose"][0, 0] == i for i in range(n))
     assert store.array("data/image").shape[0] == store.n_steps  # tail truncated
+
+
+def test_an_operator_discard_is_not_an_attempt(tmp_path):
+    from connector_bc.demos.recorder import EpisodeAborted
+
+    store = _store(tmp_path, [(0.001, 0, 0, 0)], val=np.zeros((0, 4)))
+    calls = [0]
+
+    class DiscardOnce(ConstantController):
+        def select_action(self, obs, info):
+            calls[0] += 1
+            if calls[0] == 2:
+                raise EpisodeAborted
+            return super().select_action(obs, info)
+
+    result = collect_demos(store, FakeEnv(), lambda s: DiscardOnce(), CollectJob("c", "s", "keyboard", max_attempts=1))
+    assert result.recorded == 1 and result.failed == 0 and store.episodes_table()["attempt"].tolist() == [0]

@@ -6,6 +6,8 @@
   seed) and the same pose is tried again with a new controller seed, up to ``max_attempts``
   attempts in total (counted across resumed runs). A pose that fails every attempt is given up and
   reported; its failures stay in the store.
+- An episode the operator discards (teleop discard key/button) is not an attempt: the same
+  attempt starts again.
 - Stopping: :class:`GracefulStop` turns the first SIGINT/SIGTERM into a flag. The episode in
   progress is discarded, every committed episode stays. A second signal raises KeyboardInterrupt.
 """
@@ -119,16 +121,17 @@ def collect_demos(
     result = CollectResult(skipped=done, given_up=list(given_up))
     for split, index, first_attempt in work:
         pose = poses[split][index]
-        for attempt in range(first_attempt, job.max_attempts):
+        attempt = first_attempt
+        while attempt < job.max_attempts:
             seed = attempt_seed(job.seed, split, index, attempt)
             episode = record_episode(
                 env, make_controller(seed), pose, config=job.recorder, should_stop=should_stop, on_step=on_step
             )
-            if episode is None:  # stopped or discarded mid-episode: nothing written
-                if should_stop():
+            if episode is None:
+                if should_stop():  # stopped mid-episode: it is discarded, committed ones stay
                     result.stopped = True
                     return result
-                continue
+                continue  # discarded by the operator: the same attempt starts again
             if episode.success:
                 meta = EpisodeMeta(
                     connector=job.connector, setup=job.setup, source=job.source, split=split,
@@ -146,14 +149,12 @@ def collect_demos(
                 result.failed += 1
             if on_attempt is not None:
                 on_attempt(episode, episode.success)
-            if episode.success:
-                break
             if should_stop():
                 result.stopped = True
                 return result
+            if episode.success:
+                break
+            attempt += 1
         else:
             result.given_up.append((split, index))
-        if should_stop():
-            result.stopped = True
-            return result
     return result
