@@ -12,7 +12,7 @@ import torch
 from connector_bc.policy.checkpoint import CheckpointError, resolve_checkpoint
 from connector_bc.policy.heads import ACTION_HEADS, HeadConfig
 from connector_bc.policy.presets import get_preset
-from connector_bc.policy.runtime import BCPolicy, NormStats
+from connector_bc.policy.runtime import BCPolicy, NormStats, load_policy
 from connector_bc.policy.sensor import SENSOR_BACKBONES, SensorConfig
 
 STATS = NormStats(wrench_mean=(0.1, 0, -2, 0, 0, 1e-4), wrench_std=(1, 1, 3, 1e-3, 2e-3, 1e-3), image_mean=90.5, image_std=40.25)
@@ -133,3 +133,8 @@ def test_missing_files_and_run_directories(tmp_path):
     _, path = _saved(tmp_path)
     assert resolve_checkpoint(tmp_path) == path  # the only checkpoint under a run directory
     assert resolve_checkpoint(path) == path
+    policy = BCPolicy(get_preset("tiny"), STATS)
+    policy.save(tmp_path / "run" / "best")
+    BCPolicy(get_preset("tiny", horizon=3), STATS).save(tmp_path / "run" / "last")
+    assert resolve_checkpoint(tmp_path / "run") == tmp_path / "run" / "best"
+    assert np.array_equal(_rollout(load_policy(tmp_path / "run"))[-1], _rollout(policy)[-1])

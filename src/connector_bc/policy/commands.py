@@ -101,7 +101,7 @@ def model_info(argv: list[str], prog: str) -> int:
         f"  head   {parts['head']:>13,}   {f['feature']} -> {c.horizon} x 6",
     ]
     if "flops_per_step" in summary:
-        lines.append(f"FLOPs per step: {summary['flops_per_step'] / 1e9:.3f} G (batch 1)")
+        lines.append(f"FLOPs per step: {summary['flops_per_step'] / 1e9:.3f} G (batch 1; 2 FLOPs per multiply-add)")
     print("\n".join(lines))
     return 0
 

@@ -212,7 +212,16 @@ class BCPolicy(nn.Module):
             self.network.train(was_training)
 
 
+def load_policy(path: str | Path, device: torch.device | str = "cpu") -> BCPolicy:
+    """A :class:`BCPolicy` from a checkpoint directory or a training run holding one (``best/``
+    first; see :func:`connector_bc.policy.checkpoint.resolve_checkpoint`)."""
+    from connector_bc.policy.checkpoint import resolve_checkpoint
+
+    return BCPolicy.load(resolve_checkpoint(path), device)
+
+
 __all__ = [
+    "load_policy",
     "ACTION",
     "ACTION_MASK",
     "ACTION_NAMES",
