@@ -174,3 +174,10 @@ def test_agrees_with_the_data_package():
     img = np.arange(32 * 32, dtype=np.uint8).reshape(32, 32)
     np.testing.assert_allclose(policy.normalize_wrench(w).numpy(), theirs.normalize_wrench(w), rtol=1e-6)
     np.testing.assert_allclose(policy.normalize_images(img).numpy(), theirs.normalize_image(img), rtol=1e-6)
+
+
+def test_forward_accepts_raw_uint8_images(policy):
+    batch = _batch()
+    raw = torch.randint(0, 256, batch[OBS_IMAGES].shape, dtype=torch.uint8)
+    normalised = dict(batch, **{OBS_IMAGES: (raw.float() - STATS.image_mean) / STATS.image_std})
+    torch.testing.assert_close(policy(dict(batch, **{OBS_IMAGES: raw}))[0], policy(normalised)[0])

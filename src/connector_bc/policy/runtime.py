@@ -13,7 +13,7 @@ padded step carries no signal in the space the network sees. A raw zero would be
 after z-normalisation (torques are ~1e-3 N.m).
 
 Training: ``forward(batch) -> (loss, metrics)``, MSE over the horizon (paper eq. 4) on the sampler
-layout (docs/ARCHITECTURE.md), ignoring ``action.mask == False`` targets and zeroing
+layout (docs/ARCHITECTURE.md; images normalised float32, or raw uint8 which it normalises), ignoring ``action.mask == False`` targets and zeroing
 ``observation.mask == False`` inputs. The batch is never mutated.
 """
 
@@ -167,6 +167,8 @@ class BCPolicy(nn.Module):
     def forward(self, batch: dict[str, torch.Tensor]) -> tuple[torch.Tensor, dict[str, float]]:
         """MSE over the horizon on a normalised batch; returns (loss, metrics)."""
         images, wrench, target = batch[OBS_IMAGES], batch[OBS_WRENCH], batch[ACTION]
+        if images.dtype == torch.uint8:  # raw pixels are accepted too (ARCHITECTURE: uint8 or normalised)
+            images = self.normalize_images(images)
         if OBS_MASK in batch:  # missing history steps -> 0 in the normalised space
             keep = batch[OBS_MASK].to(images.dtype)  # (B, k)
             images = images * keep[:, :, None, None]
