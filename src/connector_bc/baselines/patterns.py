@@ -51,8 +51,9 @@ def archimedean_spiral(pitch: float, r_max: float, spacing: float, r0: float = 0
     theta = 0.0
     while r0 + b * theta <= r_max:
         r = r0 + b * theta
-        # ds = sqrt(r² + b²) dθ; one Newton-free step is accurate to O(spacing²)
-        theta += spacing / math.hypot(r, b)
+        # ds = sqrt(r² + b²) dθ, evaluated at the midpoint of the step
+        r_mid = r + 0.5 * b * spacing / math.hypot(r, b)
+        theta += spacing / math.hypot(r_mid, b)
         thetas.append(theta)
     t = np.asarray(thetas)
     r = r0 + b * t

@@ -1,0 +1,89 @@
+"""The baselines' results table (docs/results/baselines.md).
+
+``python -m connector_bc.baselines.results [--trials 50] [--tune-budget 8]`` evaluates, on every
+connector and both setups, the default stride search, the default spiral search and the stride
+search tuned for that connector and setup, on the same ``random_start_poses(spec, trials,
+seed=0)`` (the test poses of ``connector-bc evaluate``). The tuned configs are read from
+``baselines/tuned/stride_<connector>_<setup>.json``; a missing one is tuned first on the
+validation poses (seed ``VALIDATION_SEED``). Prints a Markdown table; ``--json`` writes every
+summary.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import tyro
+
+
+@dataclass
+class ResultsArgs:
+    trials: int = 50
+    """Test trials per connector, setup and policy."""
+    seed: int = 0
+    """Seed of the test poses (that of `connector-bc evaluate`)."""
+    tune_budget: int = 8
+    """Evaluations per tuning, where a tuned config is missing."""
+    tune_trials: int = 20
+    """Validation trials per tuning evaluation."""
+    tuned_dir: Path | None = None
+    """Where the tuned configs live; default: the package's baselines/tuned/."""
+    connectors: tuple[str, ...] = ("car_door", "A", "B", "C", "D")
+    setups: tuple[str, ...] = ("car_door", "positioning")
+    json: Path | None = None
+    """Write every summary (without the episodes) here."""
+
+
+def _fmt_failures(failures: dict[str, int]) -> str:
+    parts = [f"{mode} {n}" for mode, n in failures.items() if n]
+    return ", ".join(parts) if parts else "-"
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = tyro.cli(ResultsArgs, args=argv)
+    from connector_bc.baselines import SpiralSearch, StrideSearch
+    from connector_bc.baselines.tuning import TUNED_DIR, VALIDATION_SEED, save_report, tune, tuned_path
+    from connector_bc.connectors import load_connector
+    from connector_bc.evaluation.runner import evaluate_controller, random_start_poses
+
+    tuned_dir = args.tuned_dir or TUNED_DIR
+    rows, summaries = [], []
+    started = time.time()
+    for name in args.connectors:
+        spec = load_connector(name)
+        poses = random_start_poses(spec, args.trials, args.seed)
+        for setup in args.setups:
+            path = tuned_path("stride", spec.name, setup, tuned_dir)
+            if not path.exists():
+                save_report(tune("stride", StrideSearch, spec, setup, args.tune_budget, trials=args.tune_trials,
+                                 seed=VALIDATION_SEED), path)
+            policies = {
+                "stride": lambda s: StrideSearch(s),
+                "spiral": lambda s: SpiralSearch(s),
+                "stride (tuned)": lambda s, p=path: StrideSearch.from_json(p, s),
+            }
+            for label, factory in policies.items():
+                t0 = time.time()
+                r = evaluate_controller(factory, spec, setup, poses, image_size=16, seed=args.seed,
+                                        progress=False, label=label)
+                r.pop("episodes")
+                summaries.append({"policy": label, "connector": spec.name, "setup": setup, **r})
+                steps = r["mean_steps_success"]
+                rows.append(f"| {spec.name} | {setup} | {label} | {r['successes']}/{r['trials']} | "
+                            f"{100 * r['success_rate']:.0f} | {'-' if steps is None else f'{steps:.0f}'} | "
+                            f"{_fmt_failures(r['failures'])} | {time.time() - t0:.0f} |")
+    print("| connector | setup | policy | success | SR % | mean steps (succ.) | failures | wall s |")
+    print("|---|---|---|---|---|---|---|---|")
+    print("\n".join(rows))
+    print(f"\n{len(summaries)} evaluations of {args.trials} trials, seed {args.seed}, in {time.time() - started:.0f} s")
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(summaries, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

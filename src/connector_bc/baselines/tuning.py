@@ -1,0 +1,119 @@
+"""Coordinate search over a baseline's main parameters on validation start poses.
+
+The way an engineer tunes: start from the defaults, then vary one parameter at a time over a
+small grid, most important first, and keep a value when it does better; stop when ``budget``
+evaluations are spent.
+
+The validation poses are drawn from their own seed (``VALIDATION_SEED`` by default), never the
+test seed of ``connector-bc evaluate`` (0), so a tuned baseline has not seen the test poses. The
+defaults are evaluated first, so tuning never returns something that did worse on the
+validation poses than the defaults. Candidates are ranked by success rate, then by the mean
+steps of the successful trials.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from connector_bc.baselines.search import SearchController
+from connector_bc.connectors import ConnectorSpec
+
+VALIDATION_SEED = 20250  # != the test seed 0 of `connector-bc evaluate`
+TEST_SEED = 0
+TUNED_DIR = Path(__file__).parent / "tuned"
+
+# name -> grid values, in the order they are tuned; a callable takes the spec
+_MM, _DEG = 1e-3, math.radians(1.0)
+SEARCH_SPACES: dict[str, dict[str, Any]] = {
+    "stride": {
+        # pitch = clearance + f · 2 · chamfer: f < 1 leaves no gap between capture zones
+        "pitch": lambda spec: [spec.socket.clearance + f * 2 * spec.socket.chamfer for f in (0.6, 0.75, 0.9, 1.0)],
+        "push_force": [3.0, 5.0, 7.0],
+        "lift": [0.2 * _MM, 0.4 * _MM, 0.6 * _MM],
+        "dwell_steps": [1, 2, 3],
+        "wiggle_force": [0.0, 1.0, 2.0],
+        "twist_rate": [0.0, 10 * _DEG, 20 * _DEG],
+        "yaw_step": [2.5 * _DEG, 5.0 * _DEG],
+    },
+    "spiral": {
+        "pitch": lambda spec: [spec.socket.clearance + f * spec.socket.chamfer for f in (0.8, 1.0, 1.3)],
+        "speed": [6 * _MM, 10 * _MM, 15 * _MM],
+        "push_force": [3.0, 5.0, 7.0],
+        "lateral_force_limit": [4.0, 6.0, 15.0],
+        "twist_rate": [0.0, 10 * _DEG, 20 * _DEG],
+    },
+}
+
+
+def _rank(result: dict[str, Any]) -> tuple[float, float]:
+    steps = result["mean_steps_success"]
+    return (result["success_rate"], -(steps if steps is not None else math.inf))
+
+
+def tune(kind: str, controller_cls: type[SearchController], spec: ConnectorSpec, setup: str, budget: int,
+         trials: int = 20, seed: int = VALIDATION_SEED, progress: bool = False) -> dict[str, Any]:
+    """Spend ``budget`` evaluations of ``trials`` validation poses each; return the report with
+    the best resolved config under ``"config"``."""
+    from connector_bc.evaluation.runner import evaluate_controller, random_start_poses
+
+    if seed == TEST_SEED:
+        raise ValueError(f"tune: seed = {seed} is the test seed of `connector-bc evaluate`; "
+                         "tune on validation poses from another seed")
+    if budget < 1 or trials < 1:
+        raise ValueError(f"tune: budget = {budget}, trials = {trials}: both must be >= 1")
+    poses = random_start_poses(spec, trials, seed)
+    space = {k: (v(spec) if callable(v) else v) for k, v in SEARCH_SPACES[kind].items()}
+    rows: list[dict[str, Any]] = []
+
+    def run(overrides: dict[str, Any]) -> dict[str, Any]:
+        config = dataclasses.replace(controller_cls.config_cls(), **overrides)
+        result = evaluate_controller(lambda s, cfg=config: controller_cls(s, cfg), spec, setup, poses,
+                                     image_size=16, seed=seed, progress=progress, label=f"{kind} #{len(rows)}")
+        rows.append({"overrides": dict(overrides), "success_rate": result["success_rate"],
+                     "mean_steps_success": result["mean_steps_success"], "failures": result["failures"]})
+        return result
+
+    best = (_rank(run({})), 0, {})
+    defaults = controller_cls(spec, controller_cls.config_cls()).config
+    for name, values in space.items():
+        for value in values:
+            if len(rows) >= budget:
+                break
+            value = int(value) if isinstance(value, int | np.integer) else float(value)
+            if math.isclose(float(best[2].get(name, getattr(defaults, name))), float(value)):
+                continue
+            trial = {**best[2], name: value}
+            rank = _rank(run(trial))
+            if rank > best[0]:
+                best = (rank, len(rows) - 1, trial)
+    _, best_index, best_overrides = best
+    resolved = controller_cls(spec, dataclasses.replace(controller_cls.config_cls(), **best_overrides)).config
+    return {
+        "policy": kind,
+        "connector": spec.name,
+        "setup": setup,
+        "validation_seed": seed,
+        "validation_trials": trials,
+        "budget": budget,
+        "best": best_index,
+        "best_overrides": best_overrides,
+        "best_success_rate": rows[best_index]["success_rate"],
+        "best_mean_steps_success": rows[best_index]["mean_steps_success"],
+        "candidates": rows,
+        "config": resolved.to_dict(),
+    }
+
+
+def tuned_path(kind: str, connector: str, setup: str, directory: Path = TUNED_DIR) -> Path:
+    return Path(directory) / f"{kind}_{connector}_{setup}.json"
+
+
+def save_report(report: dict[str, Any], path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(report, indent=2) + "\n")

@@ -1,0 +1,124 @@
+"""Closed-loop smoke runs in the twin, config validation and the tuned-config round trip."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from connector_bc.baselines import BASELINES, SpiralConfig, SpiralSearch, StrideConfig, StrideSearch
+from connector_bc.connectors import load_connector
+
+
+def _run(controller, spec, setup, pose, max_steps=300):
+    """One episode in which the controller sees only the wrench and the tcp pose."""
+    from connector_bc.sim.env import ConnectorInsertionEnv
+
+    env = ConnectorInsertionEnv(spec, setup, image_size=16, seed=0)
+    try:
+        obs, info = env.reset(options={"start_pose": pose})
+        controller.reset()
+        for _ in range(max_steps):
+            visible_obs = {"wrench": obs["wrench"]}
+            visible_info = {"tcp_pose": info["tcp_pose"]}  # no "privileged"
+            obs, _, terminated, truncated, info = env.step(controller.select_action(visible_obs, visible_info))
+            if terminated or truncated:
+                break
+        return info
+    finally:
+        env.close()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["stride", "spiral"])
+def test_baseline_finds_an_offset_socket_in_the_positioning_setup(name):
+    spec = load_connector("D")
+    # the socket is 1.3 mm and 1° away from the nominal pose: beyond a blind push's capture
+    info = _run(BASELINES[name](spec), spec, "positioning", np.array([1.3e-3, -1.0e-3, 0.0, math.radians(1.0)]))
+    assert info["is_success"], info["failure"]
+    assert info["steps"] < 300
+
+
+@pytest.mark.slow
+def test_stride_inserts_at_the_nominal_pose_in_the_car_door_setup():
+    spec = load_connector("car_door")
+    info = _run(StrideSearch(spec), spec, "car_door", np.array([4e-3, -3e-3, 6e-3, math.radians(3.0)]))
+    assert info["is_success"], info["failure"]
+
+
+def test_controller_needs_the_tcp_pose():
+    spec = load_connector("D")
+    with pytest.raises(KeyError, match="tcp_pose"):
+        StrideSearch(spec).select_action({"wrench": np.zeros(6, np.float32)}, {})
+
+
+def test_actions_are_in_range_and_follow_the_phase_machine():
+    spec = load_connector("D")
+    ctl = SpiralSearch(spec)
+    ctl.reset()
+    a = ctl.select_action({"wrench": np.zeros(6, np.float32)}, {"tcp_pose": np.array([0.0, 0.0, 5e-3, 0.0])})
+    assert a.shape == (6,) and np.all(np.abs(a) <= 1)
+    assert a[2] > 0  # moving down toward the hover height (tool z = insertion)
+    assert ctl.phase == "approach"
+
+
+def test_defaults_are_resolved_from_the_spec():
+    spec = load_connector("A")
+    stride = StrideSearch(spec).config
+    s = spec.socket
+    assert stride.pitch == pytest.approx(s.clearance + 0.75 * 2 * s.chamfer)
+    assert stride.region_half_width == pytest.approx(spec.tolerance.lateral_range / 2)
+    assert stride.drop_depth == pytest.approx(s.chamfer + 0.5e-3)
+    spiral = SpiralSearch(spec).config
+    assert spiral.pitch == pytest.approx(s.clearance + s.chamfer)
+    assert spiral.r_max == pytest.approx(spec.tolerance.lateral_range / 2 * math.sqrt(2))
+
+
+@pytest.mark.parametrize("cls, field, value", [
+    (StrideConfig, "pitch", -1e-3), (StrideConfig, "push_force", 20.0), (StrideConfig, "dwell_steps", 0),
+    (SpiralConfig, "speed", 0.05), (SpiralConfig, "lateral_force_limit", 0.0),
+])
+def test_configs_reject_bad_values(cls, field, value):
+    with pytest.raises(ValueError, match=field):
+        cls(**{field: value})
+
+
+def test_wrong_config_type_is_rejected():
+    with pytest.raises(TypeError, match="StrideConfig"):
+        StrideSearch(load_connector("D"), SpiralConfig())
+
+
+def test_json_round_trip(tmp_path):
+    spec = load_connector("C")
+    ctl = StrideSearch(spec, StrideConfig(pitch=1.2e-3, lift=0.3e-3))
+    path = tmp_path / "tuned.json"
+    ctl.to_json(path, policy="stride")
+    loaded = StrideSearch.from_json(path, spec)
+    assert loaded.config == ctl.config
+    raw = json.loads(path.read_text())
+    raw["config"]["bogus"] = 1
+    path.write_text(json.dumps(raw))
+    with pytest.raises(ValueError, match="bogus"):
+        StrideSearch.from_json(path, spec)
+
+
+@pytest.mark.slow
+def test_tune_baseline_command_writes_a_loadable_config(tmp_path, capsys):
+    from connector_bc.baselines.commands import tune_baseline
+
+    out = tmp_path / "stride_D.json"
+    assert tune_baseline(["stride", "--connector", "D", "--budget", "2", "--trials", "2", "--out", str(out)],
+                         prog="connector-bc tune-baseline") == 0
+    report = json.loads(out.read_text())
+    assert report["validation_seed"] != 0 and len(report["candidates"]) == 2
+    StrideSearch.from_json(out, load_connector("D"))
+    assert "best:" in capsys.readouterr().out
+
+
+def test_tuning_refuses_the_test_seed():
+    from connector_bc.baselines.tuning import tune
+
+    with pytest.raises(ValueError, match="test seed"):
+        tune("stride", StrideSearch, load_connector("D"), "positioning", budget=1, trials=1, seed=0)
