@@ -154,7 +154,7 @@ def test_force_loop_sends_zero_when_the_target_goes_stale(rig):
     robot, ur, config = rig()
     push = [0.0, 0.0, 0.5, 0.0, 0.0, 0.0]
     delay = lambda t: 0.15 if t == 2 else 0.0  # noqa: E731
-    run_episode(robot, Scripted([push], delay=delay), START, max_steps=3, config=RunLoopConfig())
+    run_episode(robot, Scripted([push], delay=delay), START, max_steps=4, config=RunLoopConfig())
     z = _wrenches(ur)[:, 2]
     pushing = np.flatnonzero(z == 5.0)
     assert len(pushing) and np.any(z[pushing[0]:] == 0.0), "no zero wrench after the target went stale"

@@ -1,0 +1,252 @@
+"""``connector-bc robot run | record | check`` (docs/real_robot.md).
+
+- ``run``: roll a policy out on the UR, one episode per start pose (the same seeded poses as
+  ``evaluate --seed``), every step logged to ``OUT/runlog.zarr`` and the summary, in
+  ``evaluate``'s JSON schema, to ``OUT/result.json``. A safety stop ends the session.
+- ``record``: teleoperated demonstrations with the SpaceMouse into a demo store
+  (``robot/record.py``).
+- ``check``: no motion; print the tool-frame wrench and the tip pose relative to the socket at
+  5 Hz, for the first-run checklist.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Annotated, Any
+
+import numpy as np
+import tyro
+
+from connector_bc.robot.config import CameraConfig, URConfig
+from connector_bc.rollout import run_episode
+
+Robot = Annotated[URConfig, tyro.conf.OmitArgPrefixes]
+
+
+@dataclass
+class RunArgs:
+    """Run a policy on a real UR in force mode (Ctrl-C stops safely)."""
+
+    policy: str
+    """A trained run PATH, or blind, stride, spiral (the scripted expert needs the twin's privileged info)."""
+    robot: Robot
+    out: Path = Path("runs/robot")
+    """Writes OUT/runlog.zarr (every step) and OUT/result.json; must not hold a run log yet."""
+    connector: str = "car_door"
+    setup: str = "car_door"
+    trials: int = 10
+    seed: int = 0
+    """Start poses: uniformly random from this seed, the same poses as `evaluate --seed`."""
+    camera: CameraConfig = field(default_factory=CameraConfig)
+    no_camera: bool = False
+    """Run without a camera (blind policies and baselines): the image is zeros."""
+    continue_after_stop: bool = False
+    """Go on to the next pose after a safety stop (deadline, damage, workspace) instead of ending."""
+
+
+@dataclass
+class RecordArgs:
+    """Record teleoperated demonstrations on a real UR with the SpaceMouse."""
+
+    out: Path
+    """The demo store (created, or continued with --resume)."""
+    robot: Robot
+    connector: str = "car_door"
+    setup: str = "car_door"
+    grid: str | None = "3,6,6"
+    """Training grid m_axial,m_x,m_y (paper: 3,6,6 = 108); or give --demos M."""
+    demos: int | None = None
+    n_val: int = 10
+    seed: int = 0
+    """Planner seed."""
+    max_attempts: int = 3
+    max_steps: int = 600
+    """Steps per attempt (30 s): a human needs longer than a policy."""
+    resume: bool = False
+    camera: CameraConfig = field(default_factory=CameraConfig)
+
+
+@dataclass
+class CheckArgs:
+    """Print the tool-frame wrench and the tip pose; no motion. Push the plug by hand to check signs."""
+
+    robot_ip: str
+    socket_tcp_pose: tuple[float, float, float, float, float, float] | None = None
+    seconds: float = 10.0
+
+
+def connect_robot(config: URConfig, spec: Any, camera: Any | None, image_size: int) -> Any:
+    """The hardware boundary (tests replace it with the fake RTDE pair)."""
+    from connector_bc.robot.ur import URRobot
+
+    return URRobot.connect(config, spec=spec, camera=camera, image_size=image_size)
+
+
+def open_camera(config: CameraConfig) -> Any:
+    from connector_bc.robot.camera import Camera
+
+    return Camera.open(config)
+
+
+def _fmt_pose(pose: np.ndarray) -> str:
+    return f"({pose[0] * 1e3:+.1f}, {pose[1] * 1e3:+.1f}, {pose[2] * 1e3:+.1f} mm, {np.degrees(pose[3]):+.1f} deg)"
+
+
+def run(argv: list[str], prog: str) -> int:
+    args = tyro.cli(RunArgs, args=argv, prog=prog)
+    from connector_bc.connectors import load_connector
+    from connector_bc.evaluation.controllers import controller_factory
+    from connector_bc.evaluation.runner import pose_to_dict, random_start_poses, summarise
+    from connector_bc.robot.runlog import EpisodeBuffer, RunLog
+
+    if args.trials < 1:
+        print(f"{prog}: --trials = {args.trials}: must be >= 1", file=sys.stderr)
+        return 2
+    if (args.out / "runlog.zarr").exists():
+        print(f"{prog}: {args.out / 'runlog.zarr'} exists; choose another --out", file=sys.stderr)
+        return 2
+    spec = load_connector(args.connector)
+    factory = controller_factory(args.policy)
+    controller = factory(spec)
+    image_size = getattr(factory, "image_size", None) or args.camera.image_size
+    config = args.robot
+    loop = config.loop_config(spec)
+    poses = random_start_poses(spec, args.trials, args.seed)
+    camera = None if args.no_camera else open_camera(
+        dataclasses.replace(args.camera, image_size=image_size, max_age=config.period))
+    args.out.mkdir(parents=True, exist_ok=True)
+    log = RunLog(args.out / "runlog.zarr", image_size,
+                 attrs={"connector": spec.name, "setup": args.setup, "policy": args.policy, "seed": args.seed,
+                        "robot": {k: v for k, v in dataclasses.asdict(config).items() if k != "robot_ip"}})
+    episodes: list[dict[str, Any]] = []
+    stops: dict[str, int] = {}
+    robot = connect_robot(config, spec, camera, image_size)
+    code = 0
+    try:
+        for i, pose in enumerate(poses):
+            buffer = EpisodeBuffer()
+            try:
+                result = run_episode(robot, controller, pose, on_step=buffer.after_step, max_steps=config.max_steps,
+                                     config=loop, on_record=buffer.add)
+            except BaseException as exc:
+                log.add(buffer, None, connector=spec.name, setup=args.setup, policy=args.policy, pose_index=i,
+                        start_pose=pose, failure=f"error: {type(exc).__name__}")
+                raise
+            log.add(buffer, result, connector=spec.name, setup=args.setup, policy=args.policy, pose_index=i,
+                    start_pose=pose)
+            episodes.append({"index": i, "start_pose": pose_to_dict(pose), "success": result.success,
+                             "steps": result.steps, "failure": result.failure, "stop_reason": result.stop_reason,
+                             "stop_detail": result.stop_detail, "misses": result.misses,
+                             "max_latency_ms": result.max_latency_s * 1e3})
+            outcome = "success" if result.success else f"{result.failure} {result.stop_detail or ''}".strip()
+            print(f"trial {i + 1}/{len(poses)} {_fmt_pose(pose)}: {outcome}, {result.steps} steps, "
+                  f"{result.misses} deadline misses, max latency {result.max_latency_s * 1e3:.0f} ms")
+            if result.stop_reason is not None:
+                stops[result.stop_reason] = stops.get(result.stop_reason, 0) + 1
+                if result.stop_reason == "interrupted" or not args.continue_after_stop:
+                    print(f"stopped: {result.stop_reason} ({result.stop_detail}); the robot is out of force mode")
+                    code = 130 if result.stop_reason == "interrupted" else 3
+                    break
+    except KeyboardInterrupt:
+        print("interrupted; the robot is out of force mode", file=sys.stderr)
+        code = 130
+    finally:
+        robot.close()
+    summary = {"policy": args.policy, "connector": spec.name, "setup": args.setup, "seed": args.seed,
+               "image_size": image_size, "device": "ur", **summarise(episodes), "stops": stops, "episodes": episodes}
+    (args.out / "result.json").write_text(json.dumps(summary, indent=2))
+    print(f"{summary['successes']}/{summary['trials']} inserted; log {args.out / 'runlog.zarr'}, "
+          f"summary {args.out / 'result.json'}")
+    return code
+
+
+def record(argv: list[str], prog: str) -> int:
+    args = tyro.cli(RecordArgs, args=argv, prog=prog)
+    from connector_bc.connectors import load_connector
+    from connector_bc.data.store import DemoStore
+    from connector_bc.demos.planner import PlannerConfig, parse_grid
+    from connector_bc.demos.teleop import SpaceMouseController, TeleopUnavailable
+    from connector_bc.robot.record import make_store, record_session
+
+    spec = load_connector(args.connector)
+    try:
+        teleop = make_teleop()
+    except TeleopUnavailable as exc:
+        print(f"{prog}: {exc}", file=sys.stderr)
+        return 2
+    if args.out.exists():
+        if not args.resume:
+            print(f"{prog}: {args.out} exists; pass --resume to continue it", file=sys.stderr)
+            return 2
+        store = DemoStore.open(args.out, mode="a")
+    else:
+        planner = (PlannerConfig(grid=None, demos=args.demos, n_val=args.n_val, seed=args.seed) if args.demos
+                   else PlannerConfig(grid=parse_grid(args.grid), n_val=args.n_val, seed=args.seed))
+        store = make_store(args.out, spec, args.setup, args.camera.image_size, planner,
+                           {"teleop": "spacemouse", "seed": args.seed, "device": "ur"})
+    config = dataclasses.replace(args.robot, max_steps=args.max_steps)
+    camera = open_camera(dataclasses.replace(args.camera, max_age=config.period))
+    robot = connect_robot(config, spec, camera, store.image_size[0])
+    try:
+        result = record_session(store, robot, teleop, connector=spec.name, setup=args.setup, source="spacemouse",
+                                loop=config.loop_config(spec), max_steps=args.max_steps,
+                                max_attempts=args.max_attempts)
+    finally:
+        robot.close()
+        if isinstance(teleop, SpaceMouseController):
+            teleop.close()
+    print(f"store {args.out}: {store.n_episodes} episodes; this session {result.recorded} recorded, "
+          f"{result.failed} failed, {result.discarded} discarded")
+    if result.given_up:
+        print(f"given up after {args.max_attempts} attempts: {result.given_up}")
+    return 130 if result.quit else 0
+
+
+def make_teleop() -> Any:
+    from connector_bc.demos.teleop import SpaceMouseController
+
+    return SpaceMouseController()
+
+
+def check(argv: list[str], prog: str) -> int:
+    args = tyro.cli(CheckArgs, args=argv, prog=prog)
+    import rtde_receive
+
+    from connector_bc.robot.frames import base_to_tool_wrench, relative_from_tcp_pose
+
+    receive = rtde_receive.RTDEReceiveInterface(args.robot_ip)
+    try:
+        end = time.monotonic() + args.seconds
+        while time.monotonic() < end:
+            pose = receive.getActualTCPPose()
+            w = base_to_tool_wrench(receive.getActualTCPForce(), pose)
+            line = f"tool wrench F ({w[0]:+6.1f}, {w[1]:+6.1f}, {w[2]:+6.1f}) N  T ({w[3]:+.2f}, {w[4]:+.2f}, {w[5]:+.2f}) N.m"
+            if args.socket_tcp_pose is not None:
+                line += "  tip " + _fmt_pose(relative_from_tcp_pose(pose, args.socket_tcp_pose))
+            print(line, flush=True)
+            time.sleep(0.2)
+    finally:
+        receive.disconnect()
+    return 0
+
+
+SUBCOMMANDS = {"run": run, "record": record, "check": check}
+
+
+def robot(argv: list[str], prog: str) -> int:
+    """``connector-bc robot {run,record,check} ...``"""
+    if not argv or argv[0] in ("-h", "--help") or argv[0] not in SUBCOMMANDS:
+        usage = (f"usage: {prog} {{run,record,check}} [ARGS...]\n\n"
+                 "  run     roll a policy out on the UR (--policy RUN --robot-ip IP ...)\n"
+                 "  record  teleoperated demonstrations with the SpaceMouse\n"
+                 "  check   print the tool-frame wrench and the tip pose (no motion)\n")
+        known = not argv or argv[0] in ("-h", "--help")
+        print(usage if known else f"{prog}: unknown subcommand {argv[0]!r}; known: run, record, check\n{usage}",
+              file=sys.stdout if known else sys.stderr)
+        return 0 if known else 2
+    return int(SUBCOMMANDS[argv[0]](argv[1:], prog=f"{prog} {argv[0]}") or 0)
