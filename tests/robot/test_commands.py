@@ -104,3 +104,15 @@ def test_record_session_writes_demos_in_the_twin_format(tmp_path, spec, make_con
     ep = store.episode(0)
     assert np.all(ep["action"][:, 2] == np.float32(0.6)) and np.isfinite(ep["privileged_pose"]).all()
     assert "looks inserted" in operator.prompts[0]
+
+
+def test_robot_check_prints_the_tool_frame_wrench(monkeypatch, capsys):
+    rtde_receive = pytest.importorskip("rtde_receive")
+    ur = FakeUR(tcp_pose=[0.45, -0.1, 0.205, 3.14159265, 0, 0], force=[0, 0, 4.0, 0, 0, 0])
+    from connector_bc.robot.fakes import FakeRTDEReceive
+
+    monkeypatch.setattr(rtde_receive, "RTDEReceiveInterface", lambda ip: FakeRTDEReceive(ip, ur=ur))
+    code = main(["robot", "check", "--robot-ip", "192.0.2.1", "--seconds", "0.1",
+                 "--socket-tcp-pose", "0.45", "-0.1", "0.2", "3.14159265", "0", "0"])
+    out = capsys.readouterr().out
+    assert code == 0 and "-4.0" in out and "+5.0 mm" in out  # tool pointing down: base +z reads Fz < 0

@@ -119,15 +119,20 @@ def run(argv: list[str], prog: str) -> int:
     poses = random_start_poses(spec, args.trials, args.seed)
     camera = None if args.no_camera else open_camera(
         dataclasses.replace(args.camera, image_size=image_size, max_age=config.period))
-    args.out.mkdir(parents=True, exist_ok=True)
-    log = RunLog(args.out / "runlog.zarr", image_size,
-                 attrs={"connector": spec.name, "setup": args.setup, "policy": args.policy, "seed": args.seed,
-                        "robot": {k: v for k, v in dataclasses.asdict(config).items() if k != "robot_ip"}})
+    try:
+        robot = connect_robot(config, spec, camera, image_size)
+    except BaseException:
+        if camera is not None:
+            camera.close()
+        raise
     episodes: list[dict[str, Any]] = []
     stops: dict[str, int] = {}
-    robot = connect_robot(config, spec, camera, image_size)
     code = 0
     try:
+        args.out.mkdir(parents=True, exist_ok=True)
+        log = RunLog(args.out / "runlog.zarr", image_size,
+                     attrs={"connector": spec.name, "setup": args.setup, "policy": args.policy, "seed": args.seed,
+                            "robot": {k: v for k, v in dataclasses.asdict(config).items() if k != "robot_ip"}})
         for i, pose in enumerate(poses):
             buffer = EpisodeBuffer()
             try:
@@ -190,8 +195,12 @@ def record(argv: list[str], prog: str) -> int:
         store = make_store(args.out, spec, args.setup, args.camera.image_size, planner,
                            {"teleop": "spacemouse", "seed": args.seed, "device": "ur"})
     config = dataclasses.replace(args.robot, max_steps=args.max_steps)
-    camera = open_camera(dataclasses.replace(args.camera, max_age=config.period))
-    robot = connect_robot(config, spec, camera, store.image_size[0])
+    camera = open_camera(dataclasses.replace(args.camera, image_size=store.image_size[0], max_age=config.period))
+    try:
+        robot = connect_robot(config, spec, camera, store.image_size[0])
+    except BaseException:
+        camera.close()
+        raise
     try:
         result = record_session(store, robot, teleop, connector=spec.name, setup=args.setup, source="spacemouse",
                                 loop=config.loop_config(spec), max_steps=args.max_steps,
