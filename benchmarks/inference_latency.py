@@ -32,8 +32,9 @@ class Args:
     """Timed steps for the paper preset (default: --steps); it costs ~0.2 s a step on 2 CPU cores."""
     warmup: int = 20
     """Untimed steps first."""
-    threads: int = 2
-    """torch.set_num_threads and onnxruntime intra_op_num_threads."""
+    threads: int = 1
+    """torch.set_num_threads and onnxruntime intra_op_num_threads. 1 by default: on the shared 2-core
+    machines one thread gave lower median and worst case than 2 for both presets."""
     backends: tuple[str, ...] = ("torch", "onnxruntime")
     """torch | onnxruntime."""
 

@@ -9,6 +9,8 @@ channels. Video models (``r3d_18``, ``mc3_18``, ``r2plus1d_18``, ``swin3d_t``) i
 frames as their time axis, ``(B, 1, k, H, W)``, so their stem is rebuilt with **one** input channel.
 The paper's Table I cannot tell 1 from 3 input channels for the video models (the difference is at
 most 0.04 M, below its rounding); one channel is the faithful reading of "grayscale frames as time".
+The image models' k-channel stem is confirmed by ViT-B/32, whose 32x32 patch conv is large enough
+to show it: 89.3 M with k = 5 channels (paper 89.3), versus 87.7 M with 3.
 
 Pretrained weights come from torchvision's Weights enums (``pretrained="DEFAULT"`` or a member name
 such as ``"IMAGENET1K_V2"``) and the torch hub cache (``$TORCH_HOME/hub/checkpoints``). Nothing is
