@@ -31,6 +31,8 @@ class ResultsArgs:
     """Validation trials per tuning evaluation."""
     tuned_dir: Path | None = None
     """Where the tuned configs live; default: the package's baselines/tuned/."""
+    policies: tuple[str, ...] = ("stride", "spiral", "stride-tuned")
+    """Any of stride, spiral, stride-tuned, blind (the scripted constant push, for reference)."""
     connectors: tuple[str, ...] = ("car_door", "A", "B", "C", "D")
     setups: tuple[str, ...] = ("car_door", "positioning")
     json: Path | None = None
@@ -48,6 +50,7 @@ def main(argv: list[str] | None = None) -> int:
     from connector_bc.baselines.tuning import TUNED_DIR, VALIDATION_SEED, save_report, tune, tuned_path
     from connector_bc.connectors import load_connector
     from connector_bc.evaluation.runner import evaluate_controller, random_start_poses
+    from connector_bc.sim.scripted import BlindController
 
     tuned_dir = args.tuned_dir or TUNED_DIR
     rows, summaries = [], []
@@ -57,15 +60,20 @@ def main(argv: list[str] | None = None) -> int:
         poses = random_start_poses(spec, args.trials, args.seed)
         for setup in args.setups:
             path = tuned_path("stride", spec.name, setup, tuned_dir)
-            if not path.exists():
+            if "stride-tuned" in args.policies and not path.exists():
                 save_report(tune("stride", StrideSearch, spec, setup, args.tune_budget, trials=args.tune_trials,
                                  seed=VALIDATION_SEED), path)
-            policies = {
+            factories = {
                 "stride": lambda s: StrideSearch(s),
                 "spiral": lambda s: SpiralSearch(s),
-                "stride (tuned)": lambda s, p=path: StrideSearch.from_json(p, s),
+                "stride-tuned": lambda s, p=path: StrideSearch.from_json(p, s),
+                "blind": lambda s: BlindController(s),
             }
-            for label, factory in policies.items():
+            unknown = sorted(set(args.policies) - set(factories))
+            if unknown:
+                raise SystemExit(f"results: unknown policy {unknown[0]!r}; known: {', '.join(factories)}")
+            for label in args.policies:
+                factory = factories[label]
                 t0 = time.time()
                 r = evaluate_controller(factory, spec, setup, poses, image_size=16, seed=args.seed,
                                         progress=False, label=label)

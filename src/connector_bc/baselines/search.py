@@ -201,6 +201,7 @@ class SearchController:
         self.phase_steps = 0
         self.yaw_index = 0
         self.drop.reset()
+        self._last_push = 0.0  # N, the axial command of the previous step (for the drop detector)
         self._best_depth = -math.inf
         self._since_progress = 0
         self._reset_search()
@@ -225,8 +226,6 @@ class SearchController:
         action = socket_to_tool_action((fx / MAX_FORCE, fy / MAX_FORCE), push / MAX_FORCE,
                                        yaw_torque / MAX_TORQUE, yaw)
         return np.clip(action, -1.0, 1.0)
-
-    _last_push = 0.0
 
     # ------------------------------------------------------------------ primitives (N, N·m out)
     def _enter(self, phase: str) -> None:
