@@ -6,3 +6,20 @@ plus ``baselines/`` (rule-based search) and ``robot/`` (real UR hardware).
 """
 
 __version__ = "0.1.0"
+
+
+def _hide_triton() -> None:
+    """Mesa's EGL (MuJoCo's offscreen renderer) and triton's bundled LLVM crash one process when
+    both load: importing triton after an EGL context exists segfaults in ``triton/knobs.py``, and
+    ``torch.optim.Adam`` imports it through ``torch._dynamo``. connector-bc never uses
+    ``torch.compile``, so triton is hidden before torch can look for it; torch then runs as if it
+    were not installed. Set CONNECTOR_BC_ALLOW_TRITON=1 to keep it (e.g. to try torch.compile on a GPU
+    without rendering in the same process)."""
+    import os
+    import sys
+
+    if os.environ.get("CONNECTOR_BC_ALLOW_TRITON") != "1" and "triton" not in sys.modules:
+        sys.modules["triton"] = None  # `import triton` now raises ImportError
+
+
+_hide_triton()

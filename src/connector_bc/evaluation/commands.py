@@ -46,6 +46,10 @@ def evaluate(argv: list[str], prog: str) -> int:
 
     if args.trials < 1:
         raise SystemExit(f"{prog}: --trials = {args.trials}: must be >= 1")
+    from connector_bc.evaluation.controllers import is_run_path
+
+    if is_run_path(args.policy):
+        return _evaluate_runs(args, prog)
     spec = load_connector(args.connector)
     setup = args.setup or default_setup(spec.name)
     factory = controller_factory(args.policy)
@@ -57,6 +61,22 @@ def evaluate(argv: list[str], prog: str) -> int:
     result = {"policy": args.policy, "connector": spec.name, "setup": setup, "seed": seed,
               "image_size": image_size, **result}
     print_table([result], f"evaluate: {args.trials} trials, seed {seed}")
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(result, indent=2))
+    return 0
+
+
+def _evaluate_runs(args: EvaluateArgs, prog: str) -> int:
+    """A trained run (or a `train --seeds` folder): the run's connector and setup, its dataset's
+    stored test poses unless --seed is given, and mu_SR / sigma_SR over seeds."""
+    from connector_bc.evaluation.report import console, print_run_table
+    from connector_bc.evaluation.runs import evaluate_runs
+
+    result = evaluate_runs(Path(args.policy), args.trials, args.seed, args.video_dir)
+    print_run_table(result, f"evaluate {args.policy}: {args.trials} trials per seed ({result['poses']})")
+    if args.video_dir:
+        console().print(f"videos: {args.video_dir}")
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(result, indent=2))

@@ -36,6 +36,11 @@ def controller_factory(policy: str) -> Callable[[ConnectorSpec], Controller]:
         from connector_bc.policy.runtime import load_policy
 
         loaded = load_policy(Path(policy))
-        return lambda spec: loaded
+
+        def factory(spec: ConnectorSpec) -> Controller:
+            return loaded
+
+        factory.image_size = loaded.config.image_size  # the camera size the policy was trained on
+        return factory
     raise ValueError(f"--policy {policy!r}: not a known policy or an existing path; known: "
                      f"{', '.join(known_policies())}")

@@ -37,3 +37,23 @@ def console() -> Console:
 
 def print_table(rows: list[dict[str, Any]], title: str) -> None:
     console().print(summary_table(rows, title))
+
+
+def print_run_table(result: dict[str, Any], title: str) -> None:
+    """Per-seed rows and the paper's mu_SR / sigma_SR over seeds."""
+    table = Table(title=title)
+    for col in ("run", "success", "SR %", "mean steps (succ.)", "t_bc / t_demo", *FAILURE_MODES):
+        table.add_column(col, justify="right" if col != "run" else "left")
+
+    def row(name: str, r: dict[str, Any], rate: str) -> None:
+        steps, ratio = r.get("mean_steps_success"), r.get("time_ratio_vs_demonstrations")
+        table.add_row(name, f"{r['successes']}/{r['trials']}", rate,
+                      "-" if steps is None else f"{steps:.1f}", "-" if ratio is None else f"{ratio:.3f}",
+                      *(str(r["failures"].get(m, 0)) for m in FAILURE_MODES))
+
+    for r in result.get("per_seed", []):
+        row(r["run"], r, f"{100 * r['success_rate']:.1f}")
+    if "mu_sr" in result:
+        row(f"mu ± sigma over {result['seeds']} seeds", result,
+            f"{100 * result['mu_sr']:.1f} ± {100 * result['sigma_sr']:.1f}")
+    console().print(table)

@@ -1,0 +1,99 @@
+"""Evaluate trained runs: one seed, or every seed of a ``train --seeds`` folder, on the dataset's
+stored test poses (or fresh ones from an explicit seed), with the paper's mu_SR and sigma_SR."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from connector_bc.training.trainer import DATASET_FILE
+
+
+def seed_runs(path: Path) -> list[Path]:
+    """``path`` itself if it is a run, else its ``seed*/`` runs."""
+    path = Path(path)
+    if (path / DATASET_FILE).is_file():
+        return [path]
+    runs = sorted(p.parent for p in path.glob(f"seed*/{DATASET_FILE}"))
+    if not runs:
+        raise FileNotFoundError(f"{path}: not a training run (no {DATASET_FILE}) and no seed*/ runs inside")
+    return runs
+
+
+def run_dataset(run: Path):
+    from connector_bc.data.store import DemoStore
+
+    record = json.loads((Path(run) / DATASET_FILE).read_text())
+    path = Path(record["path"])
+    if not path.exists():
+        raise FileNotFoundError(f"{run}/{DATASET_FILE}: the run's dataset {path} is gone; pass --seed to evaluate "
+                                "on fresh start poses and --connector/--setup")
+    return DemoStore.open(path, mode="r"), record
+
+
+def evaluate_run(run: Path, trials: int, seed: int | None = None, video_dir: Path | None = None,
+                 progress: bool = True) -> dict[str, Any]:
+    from connector_bc.connectors import load_connector
+    from connector_bc.evaluation.runner import evaluate_controller, random_start_poses
+    from connector_bc.policy.runtime import load_policy
+
+    store, record = run_dataset(run)
+    spec = load_connector(record["attrs"].get("connector", "car_door"))
+    setup = record["attrs"].get("setup", "car_door")
+    if seed is None:
+        poses = store.start_poses()["test"]
+        if len(poses) < trials:
+            raise ValueError(f"{record['path']}: only {len(poses)} stored test poses, --trials {trials}; "
+                             "pass --seed S to draw fresh ones")
+        poses, pose_source = poses[:trials], "dataset test poses"
+    else:
+        poses, pose_source = random_start_poses(spec, trials, seed), f"fresh poses, seed {seed}"
+    policy = load_policy(run)
+    result = evaluate_controller(lambda s: policy, spec, setup, poses, image_size=policy.config.image_size,
+                                 seed=0 if seed is None else seed, video_dir=video_dir, progress=progress,
+                                 label=Path(run).name)
+    demo_steps = store.episode_lengths[store.split_indices("train")]
+    result["mean_steps_demonstrations"] = float(np.mean(demo_steps))
+    mean_bc = result["mean_steps_success"]
+    result["time_ratio_vs_demonstrations"] = None if mean_bc is None else mean_bc / float(np.mean(demo_steps))
+    return {"run": str(run), "connector": spec.name, "setup": setup, "poses": pose_source, **result}
+
+
+def aggregate(per_seed: list[dict[str, Any]]) -> dict[str, Any]:
+    """The paper's mu_SR and sigma_SR: mean and (sample) std of the per-seed success rates, plus the
+    pooled trials."""
+    rates = np.array([r["success_rate"] for r in per_seed])
+    successes = sum(r["successes"] for r in per_seed)
+    trials = sum(r["trials"] for r in per_seed)
+    steps = [e["steps"] for r in per_seed for e in r["episodes"] if e["success"]]
+    demo = float(np.mean([r["mean_steps_demonstrations"] for r in per_seed]))
+    failures: dict[str, int] = {}
+    for r in per_seed:
+        for mode, count in r["failures"].items():
+            failures[mode] = failures.get(mode, 0) + count
+    return {
+        "mu_sr": float(rates.mean()),
+        "sigma_sr": float(rates.std(ddof=1)) if len(rates) > 1 else 0.0,
+        "seeds": len(per_seed),
+        "success_rate": successes / trials,
+        "successes": successes,
+        "trials": trials,
+        "mean_steps_success": float(np.mean(steps)) if steps else None,
+        "mean_steps_demonstrations": demo,
+        "time_ratio_vs_demonstrations": float(np.mean(steps)) / demo if steps else None,
+        "failures": failures,
+    }
+
+
+def evaluate_runs(path: Path, trials: int, seed: int | None = None, video_dir: Path | None = None,
+                  progress: bool = True) -> dict[str, Any]:
+    runs = seed_runs(path)
+    per_seed = []
+    for run in runs:
+        vdir = None if video_dir is None else Path(video_dir) / run.name
+        per_seed.append(evaluate_run(run, trials, seed, vdir, progress))
+    return {"policy": str(path), "connector": per_seed[0]["connector"], "setup": per_seed[0]["setup"],
+            "poses": per_seed[0]["poses"], **aggregate(per_seed), "per_seed": per_seed}

@@ -1,0 +1,82 @@
+"""The one config of ``connector-bc train``: the policy preset plus overrides, and the run."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+from connector_bc.policy.model import PolicyConfig
+
+
+@dataclass
+class TrainConfig:
+    """Train a BC policy on a dataset. Any preset field can be overridden."""
+
+    data: Path
+    """The zarr store written by `connector-bc collect`."""
+    out: Path
+    """The run folder (with --seeds: one sub-folder per seed)."""
+    preset: str = "cpu"
+    """cpu | paper | tiny (see `connector_bc.policy.presets`)."""
+    vision: str | None = None
+    """Override the vision backbone (a torchvision name or small_cnn)."""
+    sensor: str | None = None
+    """Override the sensor backbone: feedforward | lstm | cnn1d | rocket."""
+    head: str | None = None
+    """Override the action head: feedforward | transformer_encoder | transformer_full."""
+    history: int | None = None
+    """k; default: the preset's."""
+    horizon: int | None = None
+    """h; default: the preset's."""
+    epochs: int | None = None
+    lr: float | None = None
+    batch_size: int | None = None
+    seed: int = 0
+    seeds: str | None = None
+    """Comma-separated seeds, e.g. 0,1,2: trains one run per seed under OUT/seed<S>, then
+    evaluates each and reports mu_SR and sigma_SR over seeds."""
+    max_demos: int | None = None
+    """Use only the first m training demos (the number-of-demos study)."""
+    select_by: Literal["val-mse", "sim-success"] = "val-mse"
+    """Checkpoint selection: the lowest validation MSE (paper), or the highest success of a rollout
+    of every epoch's model on the validation start poses in the twin."""
+    episode_end: Literal["pad", "drop"] = "pad"
+    """Samples near an episode's end: pad the horizon (masked) or drop them (the paper's sum to T-h)."""
+    augment: bool = True
+    """The paper's brightness/contrast augmentation of the image history (training split only)."""
+    resume: bool = False
+    """Continue an interrupted run from OUT/last."""
+    device: str = "auto"
+    """auto (CUDA when available) | cpu | cuda."""
+    threads: int = 1
+    """torch CPU threads. 1 by default: on a 2-core machine shared with the simulator (or another
+    job), 2 threads measured up to 20x slower than 1 under contention (spinning OpenMP workers)."""
+    trials: int = 30
+    """After training: J test trials on the dataset's stored test poses (0 = skip evaluation)."""
+    progress: bool = True
+
+    def seed_list(self) -> list[int]:
+        if self.seeds is None:
+            return [self.seed]
+        try:
+            seeds = [int(s) for s in self.seeds.split(",") if s.strip()]
+        except ValueError:
+            raise ValueError(f"--seeds {self.seeds!r}: expected comma-separated integers, e.g. 0,1,2") from None
+        if not seeds or len(set(seeds)) != len(seeds):
+            raise ValueError(f"--seeds {self.seeds!r}: expected distinct integers, e.g. 0,1,2")
+        return seeds
+
+    def policy_config(self) -> PolicyConfig:
+        from connector_bc.policy.presets import get_preset
+
+        config = get_preset(self.preset)
+        top = {name: getattr(self, name) for name in ("history", "horizon", "epochs", "lr", "batch_size")
+               if getattr(self, name) is not None}
+        config = dataclasses.replace(config, **top)
+        for part in ("vision", "sensor", "head"):
+            name = getattr(self, part)
+            if name is not None:
+                config = dataclasses.replace(config, **{part: dataclasses.replace(getattr(config, part), name=name)})
+        return config

@@ -1,0 +1,237 @@
+"""One training run, top to bottom: data, model, Adam, epochs, selection, logs.
+
+Loss: MSE over the horizon (paper eq. 4), masked where the horizon runs past an episode's end.
+Selection: after every epoch the validation MSE on the N validation demos; the checkpoint with
+the lowest one is kept in ``OUT/best`` (the paper's selection), or with ``select_by="sim-success"``
+the one whose rollout on the validation start poses succeeds most often (ties: lower MSE).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from connector_bc.training.config import TrainConfig
+from connector_bc.training.state import load_state, save_state
+
+LOG_FILE = "train_log.jsonl"
+DATASET_FILE = "dataset.json"
+
+
+class TrainingInterrupted(Exception):
+    """Ctrl-C during training; a resumable state was written to OUT/last."""
+
+
+def pick_device(name: str) -> torch.device:
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name == "cuda" and not torch.cuda.is_available():
+        raise ValueError("--device cuda: no CUDA device is available; use --device auto or cpu")
+    return torch.device(name)
+
+
+def dataset_record(store) -> dict[str, Any]:
+    """Where the run's data came from: enough to find and verify it again."""
+    ends = np.asarray(store.episode_ends, np.int64)
+    return {
+        "path": str(Path(store.path).resolve()),
+        "episode_ends_sha256": hashlib.sha256(ends.tobytes()).hexdigest(),
+        "episodes": int(len(ends)),
+        "splits": {s: store.split_indices(s).tolist() for s in ("train", "val")},
+        "image_size": list(store.image_size),
+        "attrs": {k: v for k, v in store.attrs.items() if isinstance(v, str | int | float | bool)},
+    }
+
+
+def check_image_size(store, config, data_path: Path) -> None:
+    h, w = store.image_size
+    if (h, w) != (config.image_size, config.image_size):
+        raise ValueError(
+            f"{data_path}: the dataset's images are {h}x{w} px but the model expects "
+            f"{config.image_size}x{config.image_size}. Re-collect with "
+            f"`connector-bc collect ... --image-size {config.image_size}` (or `--preset NAME`), "
+            f"or train with a preset whose image size is {h}.")
+
+
+def _epoch_order(n: int, seed: int, epoch: int) -> torch.Tensor:
+    generator = torch.Generator().manual_seed(seed * 100_003 + epoch)
+    return torch.randperm(n, generator=generator)
+
+
+def _collate(samples: list[dict[str, torch.Tensor]]) -> dict[str, torch.Tensor]:
+    return {k: torch.stack([s[k] for s in samples]) for k in samples[0]}
+
+
+@torch.no_grad()
+def validation_mse(policy, dataset, device: torch.device, batch_size: int = 64) -> float:
+    policy.eval()
+    total, weight = 0.0, 0
+    for start in range(0, len(dataset), batch_size):
+        batch = _collate([dataset[i] for i in range(start, min(start + batch_size, len(dataset)))])
+        batch = {k: v.to(device) for k, v in batch.items()}
+        loss, _ = policy(batch)
+        n = int(batch["action.mask"].sum()) if "action.mask" in batch else len(batch["action"])
+        total += float(loss) * n
+        weight += n
+    policy.train()
+    return total / max(weight, 1)
+
+
+def _sim_success(policy, store, setup: str, connector: str, seed: int) -> float:
+    from connector_bc.connectors import load_connector
+    from connector_bc.evaluation.runner import evaluate_controller
+
+    poses = store.start_poses()["val"]
+    policy.eval()
+    result = evaluate_controller(lambda spec: policy, load_connector(connector), setup, poses,
+                                 image_size=policy.config.image_size, seed=seed, progress=False)
+    policy.train()
+    return result["success_rate"]
+
+
+def _plot_curves(history: list[dict[str, Any]], best_epoch: int | None, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    epochs = [h["epoch"] for h in history]
+    fig, ax = plt.subplots(figsize=(5, 3.2))
+    ax.plot(epochs, [h["train_loss"] for h in history], marker="o", label="train MSE")
+    ax.plot(epochs, [h["val_mse"] for h in history], marker="s", label="validation MSE")
+    if best_epoch is not None:
+        ax.axvline(best_epoch, color="gray", linestyle="--", label=f"selected (epoch {best_epoch})")
+    if any("val_success" in h for h in history):
+        ax2 = ax.twinx()
+        ax2.plot(epochs, [h.get("val_success", math.nan) for h in history], color="tab:green", marker="^",
+                 label="val. success")
+        ax2.set_ylabel("validation success rate")
+        ax2.set_ylim(-0.05, 1.05)
+    ax.set_xlabel("epoch")
+    ax.set_ylabel("MSE (normalised actions)")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def train_run(cfg: TrainConfig, seed: int, out: Path) -> dict[str, Any]:
+    """Train one seed into ``out``; returns the run summary (also in ``out/summary.json``)."""
+    from torch.utils.tensorboard import SummaryWriter
+    from tqdm.auto import tqdm
+
+    from connector_bc.data.augment import AugmentConfig
+    from connector_bc.data.dataset import DemoDataset, SamplerConfig
+    from connector_bc.data.store import DemoStore
+    from connector_bc.policy.runtime import BCPolicy
+
+    torch.set_num_threads(cfg.threads)
+    device = pick_device(cfg.device)
+    config = cfg.policy_config()
+    store = DemoStore.open(cfg.data, mode="r")
+    check_image_size(store, config, cfg.data)
+    connector, setup = store.attrs.get("connector", "car_door"), store.attrs.get("setup", "car_door")
+
+    sampler = SamplerConfig(history=config.history, horizon=config.horizon, episode_end=cfg.episode_end,
+                            max_episodes=cfg.max_demos, augment=AugmentConfig(enabled=cfg.augment), seed=seed)
+    train_set = DemoDataset(store, "train", sampler)
+    val_set = DemoDataset(store, "val", sampler, stats=train_set.stats)
+
+    torch.manual_seed(seed)
+    np.random.seed(seed)
+    policy = BCPolicy(config, train_set.stats).to(device)
+    optimizer = torch.optim.Adam(policy.network.parameters(), lr=config.lr)
+
+    out.mkdir(parents=True, exist_ok=True)
+    last_dir, best_dir = out / "last", out / "best"
+    progress: dict[str, Any] = {"epoch": 0, "batch": 0, "global_step": 0, "history": [], "best": None,
+                                "complete": False, "seed": seed}
+    if cfg.resume and (last_dir / "state.json").is_file():
+        progress = load_state(last_dir, policy.network, optimizer)
+        if progress.get("complete"):
+            return json.loads((out / "summary.json").read_text())
+    elif (out / LOG_FILE).exists() and not cfg.resume:
+        raise FileExistsError(f"{out}: a run already exists; pass --resume to continue it or choose another --out")
+    record = dataset_record(store)
+    (out / DATASET_FILE).write_text(json.dumps(record, indent=2))
+    (out / "train_config.json").write_text(json.dumps(
+        {"train": {k: str(v) for k, v in vars(cfg).items()}, "policy": config.to_dict(), "seed": seed,
+         "device": str(device), "samples_train": len(train_set), "samples_val": len(val_set)}, indent=2))
+
+    writer = SummaryWriter(str(out / "tensorboard"))
+    n, bs = len(train_set), config.batch_size
+    batches_per_epoch = math.ceil(n / bs)
+    log = open(out / LOG_FILE, "a")  # noqa: SIM115 - closed in finally
+    try:
+        for epoch in range(progress["epoch"], config.epochs):
+            train_set.set_epoch(epoch)
+            order = _epoch_order(n, seed, epoch)
+            start_batch = progress["batch"] if epoch == progress["epoch"] else 0
+            policy.train()
+            losses: list[float] = progress.get("epoch_losses", []) if start_batch else []
+            bar = tqdm(range(start_batch, batches_per_epoch), desc=f"seed {seed} epoch {epoch + 1}/{config.epochs}",
+                       unit="batch", disable=not cfg.progress, leave=False)
+            tick, seen = time.perf_counter(), 0
+            try:
+                for b in bar:
+                    batch = _collate([train_set[int(i)] for i in order[b * bs:(b + 1) * bs]])
+                    batch = {k: v.to(device, non_blocking=True) for k, v in batch.items()}
+                    loss, _ = policy(batch)
+                    optimizer.zero_grad(set_to_none=True)
+                    loss.backward()
+                    optimizer.step()
+                    losses.append(float(loss.detach()))
+                    seen += len(batch["action"])
+                    progress["global_step"] += 1
+                    progress["batch"] = b + 1
+                    if progress["global_step"] % 50 == 0:
+                        rate = seen / (time.perf_counter() - tick)
+                        writer.add_scalar("train/loss", float(np.mean(losses[-50:])), progress["global_step"])
+                        writer.add_scalar("train/samples_per_s", rate, progress["global_step"])
+                        writer.add_scalar("train/lr", optimizer.param_groups[0]["lr"], progress["global_step"])
+                        bar.set_postfix(loss=f"{np.mean(losses[-50:]):.4f}", samples_s=f"{rate:.0f}")
+            except KeyboardInterrupt:
+                progress.update(epoch=epoch, epoch_losses=losses)
+                save_state(last_dir, policy.network, optimizer, progress)
+                raise TrainingInterrupted(f"interrupted in epoch {epoch + 1}, batch {progress['batch']}; "
+                                          f"resume with: connector-bc train --data {cfg.data} --out {cfg.out} "
+                                          f"--resume") from None
+            elapsed = time.perf_counter() - tick
+            entry = {"epoch": epoch + 1, "train_loss": float(np.mean(losses)),
+                     "val_mse": validation_mse(policy, val_set, device),
+                     "samples_per_s": seen / max(elapsed, 1e-9), "seconds": elapsed}
+            if cfg.select_by == "sim-success":
+                entry["val_success"] = _sim_success(policy, store, setup, connector, seed)
+            key = (entry.get("val_success", 0.0), -entry["val_mse"])
+            best = progress["best"]
+            if best is None or key > tuple(best["key"]):
+                progress["best"] = {"epoch": epoch + 1, "key": list(key), "val_mse": entry["val_mse"],
+                                    "val_success": entry.get("val_success")}
+                policy.save(best_dir)
+            progress["history"].append(entry)
+            progress.update(epoch=epoch + 1, batch=0, epoch_losses=[])
+            save_state(last_dir, policy.network, optimizer, progress)
+            log.write(json.dumps(entry) + "\n")
+            log.flush()
+            for name in ("train_loss", "val_mse", "val_success", "samples_per_s"):
+                if name in entry:
+                    writer.add_scalar(f"epoch/{name}", entry[name], epoch + 1)
+            _plot_curves(progress["history"], progress["best"]["epoch"], out / "loss_curve.png")
+    finally:
+        log.close()
+        writer.close()
+    progress["complete"] = True
+    save_state(last_dir, policy.network, optimizer, progress)
+    summary = {"seed": seed, "run": str(out), "best_epoch": progress["best"]["epoch"],
+               "val_mse": progress["best"]["val_mse"], "val_success": progress["best"]["val_success"],
+               "min_val_mse": min(h["val_mse"] for h in progress["history"]),
+               "epochs": progress["history"], "select_by": cfg.select_by, "device": str(device)}
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    return summary

@@ -1,0 +1,113 @@
+"""The training loop end to end at the tiny preset: collect, train, evaluate, as CI can afford."""
+
+import json
+
+import numpy as np
+import pytest
+from safetensors.torch import load_file
+
+from connector_bc.cli import main
+from connector_bc.training.config import TrainConfig
+from connector_bc.training.trainer import TrainingInterrupted, train_run
+
+
+@pytest.fixture(scope="module")
+def tiny_store(tmp_path_factory):
+    out = tmp_path_factory.mktemp("data") / "tiny.zarr"
+    rc = main(["collect", "--connector", "D", "--demos", "3", "--val", "1", "--test", "2", "--image-size", "32",
+               "--out", str(out), "--seed", "0"])
+    assert rc == 0
+    return out
+
+
+def tiny(tiny_store, out, **kw):
+    return TrainConfig(data=tiny_store, out=out, preset="tiny", trials=0, progress=False, threads=1, **kw)
+
+
+@pytest.mark.slow
+def test_collect_train_evaluate_end_to_end(tiny_store, tmp_path):
+    run = tmp_path / "run"
+    assert main(["train", "--data", str(tiny_store), "--out", str(run), "--preset", "tiny", "--trials", "2",
+                 "--no-progress", "--threads", "1"]) == 0
+    for name in ("best/config.json", "best/model.safetensors", "last/state.json", "train_log.jsonl",
+                 "dataset.json", "loss_curve.png", "evaluation.json"):
+        assert (run / name).is_file(), name
+    assert any((run / "tensorboard").iterdir())
+    record = json.loads((run / "dataset.json").read_text())
+    assert record["splits"]["train"] == [0, 1, 2] and len(record["episode_ends_sha256"]) == 64
+    result = json.loads((run / "evaluation.json").read_text())
+    assert result["trials"] == 2 and 0.0 <= result["mu_sr"] <= 1.0
+    assert result["per_seed"][0]["poses"] == "dataset test poses"
+    assert "time_ratio_vs_demonstrations" in result
+    # the evaluate command accepts the run and writes the same schema
+    out_json = tmp_path / "eval.json"
+    assert main(["evaluate", "--policy", str(run), "--trials", "2", "--json", str(out_json)]) == 0
+    again = json.loads(out_json.read_text())
+    assert [e["start_pose"] for e in again["per_seed"][0]["episodes"]] == \
+        [e["start_pose"] for e in result["per_seed"][0]["episodes"]]
+
+
+def test_same_seed_same_weights(tiny_store, tmp_path):
+    a = train_run(tiny(tiny_store, tmp_path / "a"), 0, tmp_path / "a")
+    b = train_run(tiny(tiny_store, tmp_path / "b"), 0, tmp_path / "b")
+    c = train_run(tiny(tiny_store, tmp_path / "c"), 1, tmp_path / "c")
+    wa, wb, wc = (load_file(str(tmp_path / n / "best" / "model.safetensors")) for n in "abc")
+    assert wa.keys() == wb.keys()
+    assert all(np.array_equal(wa[k].numpy(), wb[k].numpy()) for k in wa)
+    assert any(not np.array_equal(wa[k].numpy(), wc[k].numpy()) for k in wa)
+    losses = [[(e["train_loss"], e["val_mse"]) for e in s["epochs"]] for s in (a, b, c)]
+    assert losses[0] == losses[1] != losses[2]
+
+
+def test_interrupt_leaves_a_resumable_state_that_continues_exactly(tiny_store, tmp_path, monkeypatch):
+    import connector_bc.training.trainer as trainer
+
+    reference = train_run(tiny(tiny_store, tmp_path / "ref", epochs=2), 0, tmp_path / "ref")
+    calls = {"n": 0}
+    original = trainer._collate
+
+    def interrupt_on_third_batch_of_epoch_two(samples):
+        if len(samples) > 8:  # a validation batch (64), not a training batch
+            return original(samples)
+        calls["n"] += 1
+        if calls["n"] == _batches(tiny_store) + 3:  # the third batch of the second epoch
+            raise KeyboardInterrupt
+        return original(samples)
+
+    monkeypatch.setattr(trainer, "_collate", interrupt_on_third_batch_of_epoch_two)
+    with pytest.raises(TrainingInterrupted, match="--resume"):
+        train_run(tiny(tiny_store, tmp_path / "run", epochs=2), 0, tmp_path / "run")
+    state = json.loads((tmp_path / "run" / "last" / "state.json").read_text())
+    assert state["epoch"] == 1 and state["batch"] == 2 and not state["complete"]
+    monkeypatch.setattr(trainer, "_collate", original)
+    resumed = train_run(tiny(tiny_store, tmp_path / "run", epochs=2, resume=True), 0, tmp_path / "run")
+    ref_w = load_file(str(tmp_path / "ref" / "last" / "model.safetensors"))
+    res_w = load_file(str(tmp_path / "run" / "last" / "model.safetensors"))
+    assert all(np.allclose(ref_w[k].numpy(), res_w[k].numpy(), atol=1e-6) for k in ref_w)
+    assert resumed["epochs"][-1]["val_mse"] == pytest.approx(reference["epochs"][-1]["val_mse"], rel=1e-5)
+
+
+def _batches(store) -> int:
+    from connector_bc.data.dataset import DemoDataset, SamplerConfig
+
+    n = len(DemoDataset(store, "train", SamplerConfig(history=2, horizon=2)))
+    return -(-n // 8)
+
+
+def test_image_size_mismatch_is_refused_with_both_sizes_and_the_fix(tiny_store, tmp_path):
+    cfg = TrainConfig(data=tiny_store, out=tmp_path / "r", preset="cpu", trials=0, progress=False)
+    with pytest.raises(ValueError) as err:
+        train_run(cfg, 0, tmp_path / "r")
+    message = str(err.value)
+    assert "32x32" in message and "96x96" in message and "--image-size 96" in message
+
+
+def test_an_existing_run_is_not_overwritten(tiny_store, tmp_path):
+    train_run(tiny(tiny_store, tmp_path / "r"), 0, tmp_path / "r")
+    with pytest.raises(FileExistsError, match="--resume"):
+        train_run(tiny(tiny_store, tmp_path / "r"), 0, tmp_path / "r")
+
+
+def test_bad_seed_list_names_the_flag():
+    with pytest.raises(ValueError, match="--seeds"):
+        TrainConfig(data=None, out=None, seeds="0,a").seed_list()
