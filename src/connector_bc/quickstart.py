@@ -1,30 +1,78 @@
-"""``make quickstart``: the main job on the embedded default.
+"""``make quickstart``: the main job on the embedded default, end to end.
 
-Until a trained policy exists this runs the scripted controllers (the privileged expert and the
-blind push) on every connector and both setups and prints the table.
+1. collect the car-door connector on the paper's 3x6x6 grid (108 demos + 10 validation demos) with
+   the human-like expert, at the ``cpu`` preset's 96 px;
+2. train the ``cpu`` preset with seed 0;
+3. evaluate 30 unseen test poses in the twin, writing a video of every failure and of one success;
+4. print the success table and point to the plots and videos.
+
+Every step resumes: a second run reuses the dataset and the trained run in OUT.
+``--scripted`` instead prints the scripted controllers' table on every connector and setup.
 """
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
+from pathlib import Path
 
 import tyro
 
 
 @dataclass
 class QuickstartArgs:
-    """Run the main job on the embedded default."""
+    """Collect, train and evaluate the car-door connector on the CPU preset."""
 
-    trials: int = 10
-    """Trials per connector, setup and policy."""
+    out: Path = Path("outputs/quickstart")
+    """Where the dataset, the run, the videos and the result go."""
+    trials: int = 30
+    """J unseen test trials."""
     seed: int = 0
+    scripted: bool = False
+    """Only print the scripted controllers (expert, blind) on every connector and setup."""
 
 
-def quickstart(argv: list[str], prog: str) -> int:
-    args = tyro.cli(QuickstartArgs, args=argv, prog=prog)
+def _scripted(args: QuickstartArgs) -> int:
     from connector_bc.evaluation.report import print_table
     from connector_bc.evaluation.scripted_table import scripted_table
 
     rows = scripted_table(trials=args.trials, seed=args.seed)
     print_table(rows, f"scripted controllers, {args.trials} random start poses each (seed {args.seed})")
+    return 0
+
+
+def quickstart(argv: list[str], prog: str) -> int:
+    args = tyro.cli(QuickstartArgs, args=argv, prog=prog)
+    if args.scripted:
+        return _scripted(args)
+    import time
+
+    from connector_bc.cli import main
+    from connector_bc.evaluation.report import console, print_run_table
+    from connector_bc.evaluation.runs import evaluate_runs
+    from connector_bc.policy.presets import get_preset
+
+    out = console()
+    data, run, videos = args.out / "car_door_108.zarr", args.out / "run_cpu_seed0", args.out / "videos"
+    image_size = get_preset("cpu").image_size
+    start = time.perf_counter()
+    out.rule("1/3 collect: car_door, grid 3x6x6 (108 demos) + 10 validation demos")
+    collect = ["collect", "--connector", "car_door", "--grid", "3,6,6", "--out", str(data),
+               "--image-size", str(image_size), "--seed", str(args.seed)]
+    rc = main(collect + (["--resume"] if data.exists() else []))
+    if rc:
+        return rc
+    out.rule("2/3 train: cpu preset, seed 0")
+    rc = main(["train", "--data", str(data), "--out", str(run), "--preset", "cpu", "--seed", str(args.seed),
+               "--trials", "0", "--threads", "2"] + (["--resume"] if (run / "last").exists() else []))
+    if rc:
+        return rc
+    out.rule(f"3/3 evaluate: {args.trials} unseen start poses")
+    result = evaluate_runs(run, args.trials, video_dir=videos)
+    (args.out / "result.json").write_text(json.dumps(result, indent=2))
+    print_run_table(result, f"car_door, cpu preset, seed {args.seed}: {args.trials} unseen trials")
+    minutes = (time.perf_counter() - start) / 60
+    out.print(f"done in {minutes:.1f} min. Loss curve: {run / 'loss_curve.png'}; TensorBoard: "
+              f"tensorboard --logdir {run / 'tensorboard'}; videos: {videos}/ (every failure and one success); "
+              f"full result: {args.out / 'result.json'}")
     return 0

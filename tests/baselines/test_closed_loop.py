@@ -42,10 +42,15 @@ def test_baseline_finds_an_offset_socket_in_the_positioning_setup(name):
 
 
 @pytest.mark.slow
-def test_stride_inserts_at_the_nominal_pose_in_the_car_door_setup():
-    spec = load_connector("car_door")
-    info = _run(StrideSearch(spec), spec, "car_door", np.array([4e-3, -3e-3, 6e-3, math.radians(3.0)]))
-    assert info["is_success"], info["failure"]
+def test_the_nominal_pose_is_below_the_start_so_both_setups_pose_the_same_search():
+    """The baseline only knows where it starts: in the car_door setup (fixed socket, varied start)
+    it must search exactly as in the positioning setup (fixed start, moved socket)."""
+    spec = load_connector("D")
+    pose = np.array([0.8e-3, -0.6e-3, 3.5e-3, math.radians(2.0)])  # dz: the positioning start height
+    door = _run(StrideSearch(spec), spec, "car_door", pose)
+    stage = _run(StrideSearch(spec), spec, "positioning", pose)
+    assert door["is_success"] == stage["is_success"]
+    assert abs(door["steps"] - stage["steps"]) <= 3  # the same search; only the sensor noise differs
 
 
 def test_controller_needs_the_tcp_pose():

@@ -1,6 +1,6 @@
 """Rule-based baselines: stride search with wiggle and spiral search.
 
-Both know the socket's nominal pose (the world origin) and the connector spec, read only
+Both know the socket's nominal pose (straight below where the plug starts) and the connector spec, read only
 ``obs["wrench"]`` and the robot's own ``info["tcp_pose"]``, and run through the same force
 controller and step limit as BC. ``connector-bc evaluate --policy stride|spiral`` builds them with
 their default config; ``connector-bc tune-baseline`` tunes one on validation poses and saves the

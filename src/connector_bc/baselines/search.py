@@ -3,8 +3,12 @@ detection, the rotation stepping, the insertion after the drop, and the config I
 
 What a rule-based baseline may know (docs/ARCHITECTURE.md):
 
-- the socket's **nominal** pose: the world origin, mouth plane at z = 0, yaw 0; not its actual
-  offset, which is the tolerance;
+- the socket's **nominal** pose: straight below the plug's start pose, at the start yaw, mouth
+  plane at z = 0; not its actual offset, which is the tolerance. In the ``positioning`` setup the
+  plug starts above the world origin and the stage moves the socket; in the ``car_door`` setup the
+  socket is fixed and the start pose varies, which to a robot that only knows where it starts is
+  the same uncertainty. (Taking the world origin as nominal there would hand the baseline the
+  true socket pose.);
 - the connector spec (plug size, clearance, chamfer, depth, tolerance region);
 - ``obs["wrench"]``, the F/T reading in the tool frame;
 - ``info["tcp_pose"]``, the robot's own forward kinematics (tip x, y, z, yaw in the world frame):
@@ -197,6 +201,7 @@ class SearchController:
     # ------------------------------------------------------------------ the Controller protocol
     def reset(self) -> None:
         self.t = 0
+        self._nominal = (0.0, 0.0, 0.0)
         self.phase = self.first_phase
         self.phase_steps = 0
         self.yaw_index = 0
@@ -214,6 +219,12 @@ class SearchController:
             raise KeyError(f"{type(self).__name__}: info has no 'tcp_pose' (the robot's own x, y, z, yaw); "
                            "the env or robot adapter must report it")
         x, y, z, yaw = (float(v) for v in info["tcp_pose"])
+        if self.t == 0:  # the nominal socket pose: straight below where the plug starts
+            self._nominal = (x, y, yaw)
+        nx, ny, nyaw = self._nominal
+        c, s = math.cos(nyaw), math.sin(nyaw)
+        x, y = c * (x - nx) + s * (y - ny), -s * (x - nx) + c * (y - ny)  # into the nominal frame
+        yaw -= nyaw
         wrench = np.asarray(obs["wrench"], dtype=float)
         self.t += 1
         self.pos = np.array([x, y])

@@ -93,7 +93,7 @@ def evaluate_runs(path: Path, trials: int, seed: int | None = None, video_dir: P
     runs = seed_runs(path)
     per_seed = []
     for run in runs:
-        vdir = None if video_dir is None else Path(video_dir) / run.name
+        vdir = None if video_dir is None else Path(video_dir) / (run.name if len(runs) > 1 else "")
         per_seed.append(evaluate_run(run, trials, seed, vdir, progress))
     return {"policy": str(path), "connector": per_seed[0]["connector"], "setup": per_seed[0]["setup"],
             "poses": per_seed[0]["poses"], **aggregate(per_seed), "per_seed": per_seed}
