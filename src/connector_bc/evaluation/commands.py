@@ -15,7 +15,7 @@ class EvaluateArgs:
     """Roll a policy out in the twin from uniformly random, unseen start poses."""
 
     policy: str = "expert"
-    """expert | blind | stride | spiral | PATH to a training run."""
+    """expert | blind | stride | spiral | stride-tuned | PATH to a training run (or a `train --seeds` folder)."""
     connector: str = "car_door"
     """A shipped connector name (see `connector-bc connectors`) or a path to a .toml spec."""
     setup: Literal["car_door", "positioning"] | None = None
@@ -52,7 +52,7 @@ def evaluate(argv: list[str], prog: str) -> int:
         return _evaluate_runs(args, prog)
     spec = load_connector(args.connector)
     setup = args.setup or default_setup(spec.name)
-    factory = controller_factory(args.policy)
+    factory = controller_factory(args.policy, setup)
     image_size = args.image_size or getattr(factory, "image_size", None) or 64
     seed = 0 if args.seed is None else args.seed
     poses = random_start_poses(spec, args.trials, seed)

@@ -19,15 +19,32 @@ _NAMED: dict[str, tuple[str, str]] = {
 
 
 def known_policies() -> list[str]:
-    return [*_NAMED, "PATH (a training run or checkpoint directory)"]
+    return [*_NAMED, "stride-tuned", "PATH (a training run or checkpoint directory)"]
 
 
 def is_run_path(policy: str) -> bool:
     return policy not in _NAMED and Path(policy).exists()
 
 
-def controller_factory(policy: str) -> Callable[[ConnectorSpec], Controller]:
-    """A factory ``spec -> Controller``. Unknown names list the known ones."""
+def _tuned_stride(setup: str) -> Callable[[ConnectorSpec], Controller]:
+    from connector_bc.baselines import StrideSearch
+    from connector_bc.baselines.tuning import tuned_path
+
+    def factory(spec: ConnectorSpec) -> Controller:
+        path = tuned_path("stride", spec.name, setup)
+        if not path.is_file():
+            raise FileNotFoundError(f"--policy stride-tuned: no tuned config {path}; run "
+                                    f"`connector-bc tune-baseline stride --connector {spec.name} --setup {setup}`")
+        return StrideSearch.from_json(path, spec)
+
+    return factory
+
+
+def controller_factory(policy: str, setup: str = "positioning") -> Callable[[ConnectorSpec], Controller]:
+    """A factory ``spec -> Controller``; ``setup`` picks a tuned baseline's config. Unknown names
+    list the known ones."""
+    if policy == "stride-tuned":
+        return _tuned_stride(setup)
     if policy in _NAMED:
         module, attr = _NAMED[policy]
         cls = getattr(importlib.import_module(module), attr)
