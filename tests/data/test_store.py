@@ -57,7 +57,7 @@ def test_rejects_bad_episodes_and_read_only_writes(tmp_path):
     with pytest.raises(StoreError, match="exists"):
         DemoStore.create(tmp_path / "s.zarr", image_size=(8, 8))
     with pytest.raises(ValueError, match="split"):
-        EpisodeMeta("c", "s", "expert", "test", 0, (0, 0, 0, 0))
+        EpisodeMeta("c", "s", "expert", "holdout", 0, (0, 0, 0, 0))
 
 
 def test_reopen_truncates_an_uncommitted_tail(tmp_path):

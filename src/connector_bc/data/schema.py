@@ -23,9 +23,11 @@ import numpy as np
 FORMAT = "connector_bc.demos"
 FORMAT_VERSION = 1
 
-SPLITS = ("train", "val")
+# "test" and "policy" mark the episodes of a run log (`connector-bc robot run`): a policy's
+# rollouts on test poses, stored in the same layout so that failures can be replayed
+SPLITS = ("train", "val", "test")
 POSE_SETS = ("train", "val", "test")
-SOURCES = ("expert", "spacemouse", "keyboard")
+SOURCES = ("expert", "spacemouse", "keyboard", "policy")
 
 
 @dataclass(frozen=True)
