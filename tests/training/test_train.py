@@ -111,3 +111,14 @@ def test_an_existing_run_is_not_overwritten(tiny_store, tmp_path):
 def test_bad_seed_list_names_the_flag():
     with pytest.raises(ValueError, match="--seeds"):
         TrainConfig(data=None, out=None, seeds="0,a").seed_list()
+
+
+def test_collect_takes_the_image_size_from_a_preset(tmp_path):
+    from connector_bc.data.store import DemoStore
+
+    out = tmp_path / "p.zarr"
+    assert main(["collect", "--connector", "D", "--demos", "1", "--val", "1", "--test", "1", "--preset", "tiny",
+                 "--out", str(out)]) == 0
+    assert DemoStore.open(out).image_size == (32, 32)
+    assert main(["collect", "--connector", "D", "--demos", "1", "--preset", "tiny", "--image-size", "64",
+                 "--out", str(tmp_path / "q.zarr")]) == 2

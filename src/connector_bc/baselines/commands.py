@@ -35,7 +35,7 @@ def tune_baseline(argv: list[str], prog: str) -> int:
     from connector_bc.baselines import BASELINES
     from connector_bc.baselines.tuning import save_report, tune, tuned_path
     from connector_bc.connectors import load_connector
-    from connector_bc.evaluation.commands import default_setup
+    from connector_bc.connectors import default_setup
 
     spec = load_connector(args.connector)
     setup = args.setup or default_setup(spec.name)

@@ -9,6 +9,7 @@ from connector_bc.connectors.spec import (
     SpecError,
     ToleranceSpec,
     available_connectors,
+    default_setup,
     load_connector,
 )
 
@@ -20,5 +21,6 @@ __all__ = [
     "SpecError",
     "ToleranceSpec",
     "available_connectors",
+    "default_setup",
     "load_connector",
 ]

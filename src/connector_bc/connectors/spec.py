@@ -210,6 +210,11 @@ def parse_connector(raw: dict[str, Any], where: str) -> ConnectorSpec:
     return spec
 
 
+def default_setup(connector_name: str) -> str:
+    """The paper's setup of a connector: the car door on its panel, A-D on the positioning stage."""
+    return "car_door" if connector_name == "car_door" else "positioning"
+
+
 def _specs_dir():
     return resources.files("connector_bc.connectors") / "specs"
 

@@ -33,8 +33,11 @@ class CollectArgs:
     """The hardware setup to simulate; default: the env's default for the connector."""
     teleop: Literal["expert", "spacemouse", "keyboard"] = "expert"
     """Who drives: the scripted human-like expert, a SpaceMouse or the keyboard (both need a display)."""
-    image_size: int = 96
-    """Camera image side, px."""
+    image_size: int | None = None
+    """Camera image side, px; default: the --preset's input size, else 96 (the cpu preset)."""
+    preset: str | None = None
+    """Take the image size from this policy preset (cpu 96 px, paper 224 px, tiny 32 px), so that
+    `train --preset` accepts the store."""
     rotations: Literal["paired", "independent", "per-cell"] = "paired"
     """Yaws of the grid: the paper's shuffled pairing, uniform random per demo, or R per cell."""
     rotations_per_cell: int = 2
@@ -114,8 +117,24 @@ def _open_store(args: CollectArgs, planner_cfg, spec: Any, setup: str):
     return store
 
 
+def _resolve_image_size(args: CollectArgs) -> int:
+    if args.preset is None:
+        return args.image_size or 96
+    from connector_bc.policy.presets import get_preset
+
+    size = get_preset(args.preset).image_size
+    if args.image_size is not None and args.image_size != size:
+        raise ValueError(f"--image-size {args.image_size} contradicts --preset {args.preset} ({size} px); give one")
+    return size
+
+
 def collect(argv: list[str], prog: str) -> int:
     args = tyro.cli(CollectArgs, args=argv, prog=prog)
+    try:
+        args.image_size = _resolve_image_size(args)
+    except ValueError as exc:
+        print(f"{prog}: {exc}", file=sys.stderr)
+        return 2
     from tqdm import tqdm
 
     from connector_bc.connectors import load_connector

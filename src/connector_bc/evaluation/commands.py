@@ -33,13 +33,9 @@ class EvaluateArgs:
     """Write an MP4 of every failed trial and of one success here."""
 
 
-def default_setup(connector: str) -> str:
-    return "car_door" if connector == "car_door" else "positioning"
-
-
 def evaluate(argv: list[str], prog: str) -> int:
     args = tyro.cli(EvaluateArgs, args=argv, prog=prog)
-    from connector_bc.connectors import load_connector
+    from connector_bc.connectors import default_setup, load_connector
     from connector_bc.evaluation.controllers import controller_factory
     from connector_bc.evaluation.report import print_table
     from connector_bc.evaluation.runner import evaluate_controller, random_start_poses

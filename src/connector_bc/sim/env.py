@@ -46,6 +46,8 @@ rule-based baselines) and ``privileged`` (never for a learned policy):
 deepest this step) and ``max_penetration`` (m, this episode).
 
 ## Setups
+The default is the paper's: ``car_door`` for the car-door connector, ``positioning`` for A–D.
+
 - ``car_door``: the socket is fixed; the plug starts at the start pose (x, y, z and yaw vary).
 - ``positioning``: the plug starts at a fixed pose above the nominal socket and the socket's stage
   moves by the start pose in x, y and yaw. The start height is fixed at the middle of the axial
@@ -62,7 +64,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from connector_bc.connectors import ConnectorSpec, load_connector
+from connector_bc.connectors import ConnectorSpec, default_setup, load_connector
 from connector_bc.sim.force_controller import CartesianForceController, ForceControllerConfig
 from connector_bc.sim.scene import SETUPS, TIMESTEP, build_scene
 
@@ -89,7 +91,7 @@ class ConnectorInsertionEnv(gym.Env):
     def __init__(
         self,
         connector: str | ConnectorSpec = "car_door",
-        setup: str = "car_door",
+        setup: str | None = None,
         image_size: int = 224,
         seed: int | None = None,
         render_mode: str | None = None,
@@ -98,13 +100,14 @@ class ConnectorInsertionEnv(gym.Env):
         controller: ForceControllerConfig | None = None,
         sensor_noise: bool = True,
     ):
+        self.spec_connector = connector if isinstance(connector, ConnectorSpec) else load_connector(connector)
+        setup = setup or default_setup(self.spec_connector.name)
         if setup not in SETUPS:
             raise ValueError(f"ConnectorInsertionEnv: setup = {setup!r}; known: {', '.join(SETUPS)}")
         if not 16 <= int(image_size) <= 1024:
             raise ValueError(f"ConnectorInsertionEnv: image_size = {image_size}: must be in [16, 1024]")
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"ConnectorInsertionEnv: render_mode = {render_mode!r}; known: rgb_array")
-        self.spec_connector = connector if isinstance(connector, ConnectorSpec) else load_connector(connector)
         self.setup = setup
         self.image_size = int(image_size)
         self.render_mode = render_mode
