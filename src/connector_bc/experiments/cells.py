@@ -1,0 +1,391 @@
+"""Cells: one (config, seed) of a study, keyed by a hash of its full config.
+
+A cell collects its dataset (shared and cached by :class:`DatasetSpec`), trains, evaluates and
+writes one small JSON result. Layout under the study folder ``OUT`` (``WORK`` defaults to ``OUT``):
+
+    OUT/cells/<key>.json          the result (written atomically, last: a cell is done iff it exists)
+    WORK/datasets/<name>.zarr     the collected store; <name>.json marks it complete; <name>.log
+    WORK/runs/<key>/              the training run (resumable), cell.log
+
+The key is a hash of the cell's config only (never of the study that asked for it), so a study
+reuses every cell another study already ran, and an interrupted study resumes where it stopped.
+Fields that do not change the result (threads, device, backend) are not part of the key.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import fcntl
+import hashlib
+import json
+import os
+import platform
+import time
+from collections.abc import Iterator
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any, ClassVar
+
+from connector_bc.training.config import TrainConfig
+
+CELL_FORMAT = 1
+"""Bumped when a change of the protocol makes old results incomparable (it is part of every key)."""
+
+
+def stable_hash(obj: Any, length: int = 16) -> str:
+    text = json.dumps(obj, sort_keys=True, separators=(",", ":"), default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:length]
+
+
+def write_json_atomic(path: Path, obj: Any) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(json.dumps(obj, indent=2, default=str) + "\n")
+    os.replace(tmp, path)
+
+
+@dataclass(frozen=True)
+class Paths:
+    """Where a study's cells live: results under ``out``, datasets and runs under ``work``."""
+
+    out: Path
+    work: Path | None = None
+
+    @property
+    def cells(self) -> Path:
+        return Path(self.out) / "cells"
+
+    @property
+    def datasets(self) -> Path:
+        return Path(self.work or self.out) / "datasets"
+
+    @property
+    def runs(self) -> Path:
+        return Path(self.work or self.out) / "runs"
+
+    def result(self, key: str) -> Path:
+        return self.cells / f"{key}.json"
+
+
+@dataclass(frozen=True)
+class DatasetSpec:
+    """What `connector-bc collect` records; one store per distinct spec, shared by all cells."""
+
+    connector: str
+    setup: str
+    grid: str
+    """"m_axial,m_x,m_y", e.g. 3,6,6."""
+    val: int
+    """N validation demos."""
+    test: int
+    """J test poses stored (not recorded)."""
+    image_size: int
+    seed: int = 0
+    rotations: str = "paired"
+
+    @property
+    def name(self) -> str:
+        grid = self.grid.replace(",", "x")
+        return f"{self.connector}-{self.setup}-{grid}-{self.image_size}px-{stable_hash(asdict(self), 8)}"
+
+    def collect_argv(self, out: Path) -> list[str]:
+        return ["collect", "--connector", self.connector, "--setup", self.setup, "--grid", self.grid,
+                "--val", str(self.val), "--test", str(self.test), "--image-size", str(self.image_size),
+                "--seed", str(self.seed), "--rotations", self.rotations, "--out", str(out)]
+
+
+@contextlib.contextmanager
+def _file_lock(path: Path) -> Iterator[None]:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+@contextlib.contextmanager
+def _log_to(path: Path) -> Iterator[None]:
+    """stdout and stderr (prints, tqdm) of library code into ``path``; workers stay quiet."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "a") as log, contextlib.redirect_stdout(log), contextlib.redirect_stderr(log):
+        yield
+
+
+def ensure_dataset(spec: DatasetSpec, root: Path) -> tuple[Path, float]:
+    """The store of ``spec`` under ``root``, collected first if needed; (path, seconds spent).
+
+    Collection goes to ``<name>.partial.zarr`` (resumed if a previous attempt was interrupted) and
+    is renamed when complete. A file lock makes concurrent workers wait for one collector.
+    """
+    from connector_bc.cli import main
+
+    root = Path(root)
+    path, done = root / f"{spec.name}.zarr", root / f"{spec.name}.json"
+    if done.is_file():
+        return path, 0.0
+    tick = time.perf_counter()
+    with _file_lock(root / f"{spec.name}.lock"):
+        if done.is_file():
+            return path, time.perf_counter() - tick
+        partial = root / f"{spec.name}.partial.zarr"
+        argv = spec.collect_argv(partial) + (["--resume"] if partial.exists() else [])
+        with _log_to(root / f"{spec.name}.log"):
+            rc = main(argv)
+        if rc != 0:
+            raise RuntimeError(f"collect failed (exit {rc}) for {spec}; see {root / (spec.name + '.log')}")
+        os.replace(partial, path)
+        write_json_atomic(done, {"spec": asdict(spec), "argv": spec.collect_argv(path),
+                                 "seconds": time.perf_counter() - tick})
+    return path, time.perf_counter() - tick
+
+
+@dataclass
+class CellTrainConfig(TrainConfig):
+    """TrainConfig plus the policy fields a study varies that the train command does not expose."""
+
+    readout: str | None = None
+    """small_cnn readout: spatial_softmax | flatten | gap."""
+    pretrained: str | None = None
+    image_size: int | None = None
+
+    def policy_config(self):
+        config = super().policy_config()
+        vision = config.vision
+        if self.readout is not None:
+            vision = dataclasses.replace(vision, readout=self.readout)
+        if self.pretrained is not None:
+            vision = dataclasses.replace(vision, pretrained=self.pretrained)
+        changes: dict[str, Any] = {"vision": vision}
+        if self.image_size is not None:
+            changes["image_size"] = self.image_size
+        return dataclasses.replace(config, **changes)
+
+
+@dataclass(frozen=True)
+class CellContext:
+    """How a worker runs a cell (not part of the key)."""
+
+    paths: Paths
+    threads: int = 1
+    device: str = "auto"
+
+
+def inference_latency(policy: Any, steps: int, warmup: int = 20, seed: int = 0) -> dict[str, Any]:
+    """Batch-1 ``select_action`` latency in ms on the policy's device (as benchmarks/inference_latency.py)."""
+    import numpy as np
+
+    size = policy.config.image_size
+    rng = np.random.default_rng(seed)
+    observations = [{"image": rng.integers(0, 256, (size, size), dtype=np.uint8),
+                     "wrench": rng.normal(size=6).astype(np.float32)} for _ in range(16)]
+    policy.reset()
+    for i in range(warmup):
+        policy.select_action(observations[i % len(observations)])
+    ms = np.empty(max(steps, 1))
+    for i in range(len(ms)):
+        tick = time.perf_counter()
+        policy.select_action(observations[i % len(observations)])  # returns numpy: synchronises a GPU
+        ms[i] = (time.perf_counter() - tick) * 1e3
+    return {"median": float(np.median(ms)), "p99": float(np.percentile(ms, 99)), "max": float(ms.max()),
+            "steps": int(len(ms))}
+
+
+def _host(threads: int, device: str) -> dict[str, Any]:
+    return {"hostname": platform.node(), "cpu_count": os.cpu_count(), "threads": threads, "device": device}
+
+
+def _eval_fields(result: dict[str, Any]) -> dict[str, Any]:
+    keep = ("success_rate", "successes", "trials", "mean_steps_success", "mean_steps_demonstrations",
+            "time_ratio_vs_demonstrations", "failures", "poses", "max_penetration_mm")
+    out = {k: result.get(k) for k in keep}
+    out["episodes"] = [{k: e[k] for k in ("start_pose", "success", "steps", "failure")} for e in result["episodes"]]
+    return out
+
+
+@dataclass(frozen=True)
+class BCCell:
+    """Train one BC policy (one seed) on a dataset and evaluate it on J stored test poses."""
+
+    kind: ClassVar[str] = "bc"
+    data: DatasetSpec
+    seed: int
+    trials: int
+    preset: str
+    vision: str
+    readout: str | None
+    pretrained: str | None
+    sensor: str
+    head: str
+    history: int
+    horizon: int
+    epochs: int
+    max_demos: int | None = None
+    select_by: str = "val-mse"
+    latency_steps: int = 200
+    """Not part of the key (a measurement budget)."""
+
+    NOT_IN_KEY: ClassVar[tuple[str, ...]] = ("latency_steps",)
+
+    def config(self) -> dict[str, Any]:
+        body = {k: v for k, v in asdict(self).items() if k not in self.NOT_IN_KEY}
+        return {"kind": self.kind, "format": CELL_FORMAT, **body}
+
+    @property
+    def key(self) -> str:
+        return stable_hash(self.config())
+
+    def label(self) -> str:
+        d = self.data
+        vision = self.vision + (f"/{self.readout}" if self.readout else "")
+        m = f" m={self.max_demos}" if self.max_demos else ""
+        return (f"{vision} {self.sensor} {self.head} k={self.history} h={self.horizon}{m} "
+                f"{d.connector}/{d.setup} {d.grid} {d.image_size}px seed={self.seed}")
+
+    def group(self) -> dict[str, Any]:
+        """The config without the seed: the cells that form one row of a table."""
+        return {k: v for k, v in self.config().items() if k != "seed"}
+
+    def train_config(self, data: Path, out: Path, ctx: CellContext) -> CellTrainConfig:
+        return CellTrainConfig(
+            data=data, out=out, preset=self.preset, vision=self.vision, sensor=self.sensor, head=self.head,
+            history=self.history, horizon=self.horizon, epochs=self.epochs, max_demos=self.max_demos,
+            select_by=self.select_by, seed=self.seed, trials=0, progress=False, threads=ctx.threads,
+            resume=True, device=ctx.device, readout=self.readout, pretrained=self.pretrained,
+            image_size=self.data.image_size)  # fmt: skip
+
+    def run(self, ctx: CellContext) -> dict[str, Any]:
+        import torch
+
+        from connector_bc.evaluation.runs import evaluate_run
+        from connector_bc.policy.model import count_parameters
+        from connector_bc.policy.runtime import load_policy
+        from connector_bc.training.trainer import pick_device, train_run
+
+        torch.set_num_threads(ctx.threads)
+        run_dir = ctx.paths.runs / self.key
+        run_dir.mkdir(parents=True, exist_ok=True)
+        start = time.perf_counter()
+        with _log_to(run_dir / "cell.log"):
+            store, collect_s = ensure_dataset(self.data, ctx.paths.datasets)
+            tick = time.perf_counter()
+            summary = train_run(self.train_config(store, run_dir, ctx), self.seed, run_dir)
+            train_s = time.perf_counter() - tick
+            tick = time.perf_counter()
+            evaluation = evaluate_run(run_dir, self.trials, progress=False)
+            eval_s = time.perf_counter() - tick
+            device = pick_device(ctx.device)
+            policy = load_policy(run_dir, device)
+            tick = time.perf_counter()
+            latency = inference_latency(policy, self.latency_steps)
+            latency_s = time.perf_counter() - tick
+        epochs = summary["epochs"]
+        return {
+            "train": {k: summary.get(k) for k in ("best_epoch", "val_mse", "min_val_mse", "select_by")}
+            | {"epochs": epochs},
+            "eval": _eval_fields(evaluation),
+            "n_params": count_parameters(policy.network),
+            "latency_ms": latency | {"device": str(device)},
+            "timing": {
+                "collect_s": collect_s, "train_s": train_s, "eval_s": eval_s, "latency_s": latency_s,
+                "total_s": time.perf_counter() - start,
+                "seconds_per_epoch": sum(e["seconds"] for e in epochs) / max(len(epochs), 1),
+                "samples_per_s": sum(e["samples_per_s"] for e in epochs) / max(len(epochs), 1),
+                "train_device": summary.get("device"),
+            },
+        }
+
+
+@dataclass(frozen=True)
+class BaselineCell:
+    """A rule-based search (no training) on the same J stored test poses as the BC cells."""
+
+    kind: ClassVar[str] = "baseline"
+    data: DatasetSpec
+    policy: str
+    """A controller_factory name: stride-tuned | stride | spiral."""
+    trials: int
+    tuned_sha: str | None = None
+    """sha256 of the tuned config file, so a re-tuning makes a new cell."""
+    seed: int = 0
+
+    def config(self) -> dict[str, Any]:
+        return {"kind": self.kind, "format": CELL_FORMAT, **asdict(self)}
+
+    @property
+    def key(self) -> str:
+        return stable_hash(self.config())
+
+    def label(self) -> str:
+        return f"{self.policy} {self.data.connector}/{self.data.setup} J={self.trials}"
+
+    def group(self) -> dict[str, Any]:
+        return {k: v for k, v in self.config().items() if k != "seed"}
+
+    def run(self, ctx: CellContext) -> dict[str, Any]:
+        from connector_bc.connectors import load_connector
+        from connector_bc.data.store import DemoStore
+        from connector_bc.evaluation.controllers import controller_factory
+        from connector_bc.evaluation.runner import evaluate_controller
+
+        run_dir = ctx.paths.runs / self.key
+        start = time.perf_counter()
+        with _log_to(run_dir / "cell.log"):
+            path, collect_s = ensure_dataset(self.data, ctx.paths.datasets)
+            store = DemoStore.open(path, mode="r")
+            poses = store.start_poses()["test"][: self.trials]
+            spec = load_connector(self.data.connector)
+            tick = time.perf_counter()
+            result = evaluate_controller(controller_factory(self.policy, self.data.setup), spec, self.data.setup,
+                                         poses, image_size=self.data.image_size, seed=0, progress=False,
+                                         label=self.policy)
+        result["poses"] = "dataset test poses"
+        return {"eval": _eval_fields(result),
+                "timing": {"collect_s": collect_s, "eval_s": time.perf_counter() - tick,
+                           "total_s": time.perf_counter() - start}}
+
+
+Cell = BCCell | BaselineCell
+CELL_KINDS: dict[str, type] = {"bc": BCCell, "baseline": BaselineCell}
+
+
+def cell_from_config(config: dict[str, Any]) -> Cell:
+    """Rebuild a cell from the ``config`` of its result JSON."""
+    body = {k: v for k, v in config.items() if k not in ("kind", "format")}
+    body["data"] = DatasetSpec(**body["data"])
+    try:
+        cls = CELL_KINDS[config["kind"]]
+    except KeyError:
+        raise ValueError(f"unknown cell kind {config.get('kind')!r}; known: {', '.join(CELL_KINDS)}") from None
+    return cls(**body)
+
+
+def load_result(paths: Paths, key: str) -> dict[str, Any] | None:
+    path = paths.result(key)
+    if not path.is_file():
+        return None
+    return json.loads(path.read_text())
+
+
+def load_results(out: Path) -> dict[str, dict[str, Any]]:
+    """Every finished cell under ``out/cells``, by key."""
+    return {p.stem: json.loads(p.read_text()) for p in sorted((Path(out) / "cells").glob("*.json"))}
+
+
+def run_cell(cell: Cell, ctx: CellContext) -> dict[str, Any]:
+    """Run one cell in this process and write ``OUT/cells/<key>.json``; returns the result."""
+    if (done := load_result(ctx.paths, cell.key)) is not None:
+        return done
+    started = time.strftime("%Y-%m-%dT%H:%M:%S%z")
+    body = cell.run(ctx)
+    result = {"key": cell.key, "kind": cell.kind, "config": cell.config(), "seed": cell.seed, **body,
+              "host": _host(ctx.threads, ctx.device), "started": started,
+              "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+    write_json_atomic(ctx.paths.result(cell.key), result)
+    return result
+
+
+__all__ = ["BCCell", "BaselineCell", "Cell", "CellContext", "CellTrainConfig", "DatasetSpec", "Paths",
+           "cell_from_config", "ensure_dataset", "load_result", "load_results", "run_cell", "stable_hash"]

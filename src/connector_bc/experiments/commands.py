@@ -1,0 +1,152 @@
+"""``connector-bc study NAME --out DIR ...`` and ``connector-bc study report DIR``."""
+
+from __future__ import annotations
+
+import shlex
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+import tyro
+
+_USAGE = """usage: {prog} NAME --out DIR [--scale cpu|paper|tiny] [--seeds 0,1,2] [--trials 30]
+                 [--backend local|ray] [--address HOST:PORT] [--workers N] [--threads T] [--dry-run]
+       {prog} report DIR
+
+studies: {studies}
+Run `{prog} NAME --help` for every option."""
+
+
+@dataclass
+class StudyArgs:
+    """Run a study of the paper (§IV) in the twin: only the cells that are missing under OUT, then
+    its report (OUT/report/<study>.md, .csv, .png/.pdf, index.html)."""
+
+    out: Path
+    """The study folder: cells/ (one JSON per cell), studies/ (manifests), report/; and datasets/, runs/
+    unless --work is given."""
+    scale: Literal["cpu", "paper", "tiny"] = "cpu"
+    """paper = the exact protocol (224 px, torchvision backbones); cpu = the documented 2-core reduction;
+    tiny = a smoke test."""
+    seeds: str | None = None
+    """Comma-separated training seeds; default: the scale's (0,1,2)."""
+    trials: int | None = None
+    """J test trials per cell; default: the scale's (30)."""
+    backend: Literal["local", "ray"] = "local"
+    address: str | None = None
+    """--backend ray: the cluster address for ray.init (default: start a local instance)."""
+    workers: int | None = None
+    """--backend local: worker processes; default: cores - 1, at least 1 (1 on 2 cores)."""
+    threads: int = 1
+    """--backend local: torch threads per worker (keep workers x threads <= cores)."""
+    cpus_per_cell: float | None = None
+    """--backend ray: CPUs per cell; default: the scale's (cpu 1, paper 4)."""
+    gpus_per_cell: float | None = None
+    """--backend ray: GPUs per cell; default: the scale's (cpu 0, paper 1)."""
+    work: Path | None = None
+    """Where the big files go (datasets/, runs/); default: OUT. Keep OUT small to commit it."""
+    device: str = "auto"
+    """Training device: auto | cpu | cuda."""
+    random_init: bool = False
+    """paper scale: random-init backbones instead of pretrained weights (printed as a reduction)."""
+    dry_run: bool = False
+    """List the cells of the first stage that would run, and stop."""
+    report: bool = True
+    """Render the report when the study ends."""
+
+
+@dataclass
+class ReportArgs:
+    """Render every study under DIR: per study markdown, CSV and figures, and one index.html with the
+    "does the finding hold in the twin?" line of every paper claim."""
+
+    dir: tyro.conf.Positional[Path]
+    """A study folder (the --out of `connector-bc study`)."""
+    to: Path | None = None
+    """Where to write the report; default: DIR/report."""
+
+
+def _seeds(text: str | None) -> tuple[int, ...] | None:
+    if text is None:
+        return None
+    try:
+        seeds = tuple(int(s) for s in text.split(",") if s.strip())
+    except ValueError:
+        raise ValueError(f"--seeds {text!r}: expected comma-separated integers, e.g. 0,1,2") from None
+    if not seeds or len(set(seeds)) != len(seeds):
+        raise ValueError(f"--seeds {text!r}: expected distinct integers, e.g. 0,1,2")
+    return seeds
+
+
+def report(argv: list[str], prog: str) -> int:
+    from connector_bc.experiments.report import write_report
+
+    args = tyro.cli(ReportArgs, args=argv, prog=prog)
+    if not (args.dir / "studies").is_dir():
+        print(f"{prog}: {args.dir} has no studies/ folder; run `connector-bc study NAME --out {args.dir}` first",
+              file=sys.stderr)
+        return 2
+    written = write_report(args.dir, report_dir=args.to)
+    for claim in written["claims"]:
+        print(f"[{claim.verdict}] {claim.id}: {claim.detail}")
+    print(f"report: {written['index']} ({', '.join(written['studies'])})")
+    return 0
+
+
+def run(argv: list[str], prog: str, name: str) -> int:
+    from connector_bc.experiments.backends import LocalBackend, RayBackend, default_workers
+    from connector_bc.experiments.cells import Paths
+    from connector_bc.experiments.report import write_report
+    from connector_bc.experiments.scales import get_scale
+    from connector_bc.experiments.studies import PAPER_ORDER, resolve_studies, run_studies
+
+    args = tyro.cli(StudyArgs, args=argv, prog=prog)
+    try:
+        scale = get_scale(args.scale).with_overrides(seeds=_seeds(args.seeds), trials=args.trials,
+                                                     random_init=args.random_init)
+        studies = resolve_studies(name)
+    except ValueError as exc:
+        print(f"{prog}: {exc}", file=sys.stderr)
+        return 2
+    if args.backend == "ray":
+        backend = RayBackend(address=args.address,
+                             cpus_per_cell=args.cpus_per_cell if args.cpus_per_cell is not None else scale.cpus_per_cell,
+                             gpus_per_cell=args.gpus_per_cell if args.gpus_per_cell is not None else scale.gpus_per_cell)
+    else:
+        backend = LocalBackend(workers=args.workers or default_workers(), threads=args.threads)
+    command = shlex.join(["connector-bc", "study", name, *argv])
+    summary = run_studies([s.name for s in studies], scale, Paths(args.out, args.work), backend,
+                          command=command, device=args.device, dry_run=args.dry_run)
+    if args.dry_run:
+        return 0
+    print(f"{summary['ran']} cells run, {summary['skipped']} reused, {len(summary['failed'])} failed")
+    if args.report:
+        names = [s.name for s in studies] if name != "paper" else list(PAPER_ORDER)
+        written = write_report(args.out, names=names + ["mse-vs-success"])
+        for claim in written["claims"]:
+            print(f"[{claim.verdict}] {claim.id}: {claim.detail}")
+        print(f"report: {written['index']}")
+    if summary["failed"]:
+        print(f"{prog}: {len(summary['failed'])} cell(s) failed; re-run the same command to retry them:",
+              file=sys.stderr)
+        for key, error in summary["failed"].items():
+            print(f"  {key}: {error}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def study(argv: list[str], prog: str) -> int:
+    """Dispatch ``study NAME ...`` and ``study report DIR``."""
+    from connector_bc.experiments.studies import STUDY_NAMES
+
+    if not argv or argv[0] in ("-h", "--help"):
+        print(_USAGE.format(prog=prog, studies=", ".join(STUDY_NAMES)))
+        return 0
+    name, rest = argv[0], argv[1:]
+    if name == "report":
+        return report(rest, prog=f"{prog} report")
+    if name not in STUDY_NAMES:
+        print(f"{prog}: unknown study {name!r}; known: {', '.join(STUDY_NAMES)} (or `report DIR`)", file=sys.stderr)
+        return 2
+    return run(rest, prog=f"{prog} {name}", name=name)

@@ -1,0 +1,658 @@
+"""The study report: per study a markdown table in the paper's layout with the paper's numbers in
+side columns, a CSV, and the figure (PNG + PDF) drawn like the paper's; one HTML page with all of
+them and a "does the finding hold in the twin?" line per paper claim, computed from the cells.
+
+Everything is rendered from ``OUT/studies/<name>.json`` (the manifests) and ``OUT/cells/*.json``,
+so a report can be drawn at any time, also from a study that is still running (missing cells
+show as their count, e.g. ``2/3 seeds``).
+"""
+
+from __future__ import annotations
+
+import csv
+import html
+import math
+import tomllib
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from connector_bc.experiments.cells import load_results, stable_hash
+from connector_bc.experiments.studies import PAPER_ORDER, group_results, summarize
+
+BLUE = (0 / 255, 91 / 255, 127 / 255)  # the paper's steelblue31119180
+GREEN = (23 / 255, 156 / 255, 125 / 255)  # the paper's fraunhofergreen
+CONTROL_HZ = 20
+
+
+def paper_values() -> dict[str, Any]:
+    """The paper's numbers (paper_values.toml), by table / figure."""
+    text = resources.files("connector_bc.experiments").joinpath("paper_values.toml").read_text()
+    return tomllib.loads(text)
+
+
+# --- tables ----------------------------------------------------------------------------------------
+
+
+def _num(digits: int) -> Callable[[Any], str]:
+    return lambda v: "—" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.{digits}f}"
+
+
+def _int(v: Any) -> str:
+    return "—" if v is None else f"{int(v):,}"
+
+
+def _text(v: Any) -> str:
+    return "—" if v is None else str(v)
+
+
+@dataclass
+class Column:
+    key: str
+    header: str
+    fmt: Callable[[Any], str] = _text
+
+
+@dataclass
+class Table:
+    columns: list[Column]
+    rows: list[dict[str, Any]] = field(default_factory=list)
+
+    def markdown(self) -> str:
+        lines = ["| " + " | ".join(c.header for c in self.columns) + " |",
+                 "|" + "|".join("---" for _ in self.columns) + "|"]
+        lines += ["| " + " | ".join(c.fmt(r.get(c.key)) for c in self.columns) + " |" for r in self.rows]
+        return "\n".join(lines)
+
+    def html(self) -> str:
+        head = "".join(f"<th>{html.escape(c.header)}</th>" for c in self.columns)
+        body = "".join("<tr>" + "".join(f"<td>{html.escape(c.fmt(r.get(c.key)))}</td>" for c in self.columns)
+                       + "</tr>" for r in self.rows)
+        return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+
+    def write_csv(self, path: Path) -> None:
+        with open(path, "w", newline="") as handle:
+            writer = csv.DictWriter(handle, fieldnames=[c.key for c in self.columns], extrasaction="ignore")
+            writer.writeheader()
+            writer.writerows(self.rows)
+
+
+@dataclass
+class Claim:
+    id: str
+    source: str
+    paper: str
+    verdict: str
+    """holds | does not hold | partly | not enough cells"""
+    detail: str
+
+    def line(self) -> str:
+        return f"**{self.verdict}** — {self.paper} ({self.source}) Twin: {self.detail}"
+
+
+@dataclass
+class StudyReport:
+    name: str
+    title: str
+    manifest: dict[str, Any]
+    table: Table
+    figure: Path | None = None
+    notes: list[str] = field(default_factory=list)
+    claims: list[Claim] = field(default_factory=list)
+
+
+def _claim(paper: Mapping[str, Any], cid: str, verdict: str, detail: str) -> Claim:
+    source, words = paper["claims"][cid]
+    return Claim(cid, source, words, verdict, detail)
+
+
+def _seeds(s: Mapping[str, Any], expected: int) -> str:
+    return f"{s.get('n', 0)}/{expected}"
+
+
+def spearman(x: Sequence[float], y: Sequence[float]) -> float:
+    """Spearman's rank correlation (average ranks for ties); nan below 3 points or for a constant."""
+    def ranks(v: Sequence[float]) -> np.ndarray:
+        v = np.asarray(v, float)
+        order = v.argsort(kind="stable")
+        r = np.empty(len(v))
+        r[order] = np.arange(len(v))
+        for value in np.unique(v):  # average ties
+            r[v == value] = r[v == value].mean()
+        return r
+
+    if len(x) < 3:
+        return float("nan")
+    rx, ry = ranks(x), ranks(y)
+    if rx.std() == 0 or ry.std() == 0:
+        return float("nan")
+    return float(np.corrcoef(rx, ry)[0, 1])
+
+
+def _expected_seeds(manifest: Mapping[str, Any]) -> int:
+    return len(manifest["scale"]["seeds"])
+
+
+# --- figures ----------------------------------------------------------------------------------------
+
+
+def _figure(path_stem: Path, draw: Callable[[Any], None], size: tuple[float, float]) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=size)
+    draw(ax)
+    ax.grid(True, color=(176 / 255,) * 3, linewidth=0.5)
+    fig.tight_layout()
+    png = path_stem.with_suffix(".png")
+    fig.savefig(png, dpi=150)
+    fig.savefig(path_stem.with_suffix(".pdf"))
+    plt.close(fig)
+    return png
+
+
+# --- per study -------------------------------------------------------------------------------------
+
+
+def _row_study(manifest, results, paper_table, order: Sequence[str] | None, row_key: str = "row",
+               label_of: Callable[[str], str] | None = None) -> tuple[list[dict[str, Any]], dict[str, dict]]:
+    """Rows of a 'one config per row' study: twin summary + the paper's row where one matches."""
+    groups = group_results(manifest["entries"], results, (row_key,))
+    expected = _expected_seeds(manifest)
+    rows, summaries = [], {}
+    for (name,), rs in groups.items():
+        s = summarize(rs)
+        summaries[name] = s
+        rows_ = paper_table["rows"] if paper_table else {}
+        p = rows_.get(name) or rows_.get(str(name).split(" / ")[0], {})  # "resnet18 / 64px" is Table I's ResNet18
+        rows.append({"model": label_of(name) if label_of else name, "key": name, "seeds": _seeds(s, expected),
+                     **{k: s.get(k) for k in ("mu_sr", "sigma_sr", "mse", "n_params", "t_inf_max_ms",
+                                              "latency_device", "seconds_per_epoch")},
+                     "n_params_m": None if s.get("n_params") is None else s["n_params"] / 1e6,
+                     **{f"paper_{k}": p.get(k) for k in ("mu_sr", "sigma_sr", "mse", "n_params", "n_params_m",
+                                                         "t_inf_max_ms")},
+                     "paper_label": p.get("label")})
+    if order is not None:
+        rank = {n: i for i, n in enumerate(order)}
+        rows.sort(key=lambda r: rank.get(r["key"], len(rank)))
+    else:
+        rows.sort(key=lambda r: -(r["mu_sr"] if r["mu_sr"] is not None else -1))
+    return rows, summaries
+
+
+def report_backbones(manifest, results, paper, out: Path) -> StudyReport:
+    rows, summaries = _row_study(manifest, results, paper["table_1"], None)
+    table = Table([
+        Column("model", "Model"), Column("mu_sr", "μ_SR", _num(1)), Column("sigma_sr", "σ_SR", _num(2)),
+        Column("mse", "MSE", _num(4)), Column("n_params_m", "n_θ (M)", _num(3)),
+        Column("t_inf_max_ms", "t_inf,max (ms)", _num(2)), Column("seeds", "seeds"),
+        Column("paper_mu_sr", "paper μ_SR", _num(1)), Column("paper_sigma_sr", "paper σ_SR", _num(2)),
+        Column("paper_mse", "paper MSE", _num(4)), Column("paper_n_params_m", "paper n_θ (M)", _num(1)),
+        Column("paper_t_inf_max_ms", "paper t_inf,max (ms)", _num(2)),
+    ], rows)  # fmt: skip
+    devices = sorted({r["latency_device"] for r in rows if r.get("latency_device")})
+    best = max(paper["table_1"]["rows"].items(), key=lambda kv: kv[1]["mu_sr"])
+    notes = [f"t_inf,max: the worst of {manifest['scale']['latency_steps']} batch-1 select_action steps per cell, "
+             f"max over seeds, on {', '.join(devices) or 'the cell device'} (the cell's worker, under its load).",
+             f"The paper's best row: {best[1]['label']} μ_SR {best[1]['mu_sr']}, σ_SR {best[1]['sigma_sr']}, "
+             f"MSE {best[1]['mse']}."]
+    claims = [_claim_cnn_transformer(paper, summaries)]
+    return StudyReport("backbones", manifest["title"], manifest, table, None, notes, claims)
+
+
+def _claim_cnn_transformer(paper, summaries: Mapping[str, Mapping[str, Any]]) -> Claim:
+    fam = paper["table_1"]["families"]
+    transformers = [n for n in summaries if n.split(" / ")[0] in fam["transformer"] and summaries[n].get("n")]
+    cnns = [n for n in summaries if n.split(" / ")[0] not in fam["transformer"] + fam["convnext"]
+            and summaries[n].get("n")]
+    if not transformers or not cnns:
+        return _claim(paper, "cnn_beats_transformer", "not enough cells",
+                      "no transformer backbone in this scale's table (tested at --scale paper only).")
+    best_cnn = max(summaries[n]["mu_sr"] for n in cnns)
+    best_tf = max(summaries[n]["mu_sr"] for n in transformers)
+    ratio = best_cnn / best_tf if best_tf > 0 else math.inf
+    return _claim(paper, "cnn_beats_transformer", "holds" if ratio >= 2 else "does not hold",
+                  f"best CNN μ_SR {best_cnn:.1f} % vs best transformer {best_tf:.1f} % (ratio {ratio:.1f}; "
+                  f"holds at >= 2x).")
+
+
+def report_history_horizon(manifest, results, paper, out: Path) -> StudyReport:
+    fig3 = paper["figure_3"]
+    expected = _expected_seeds(manifest)
+    groups = group_results(manifest["entries"], results, ("curve", "x"))
+    curves: dict[str, dict[int, dict]] = {"history": {}, "horizon": {}}
+    for (curve, x), rs in groups.items():
+        curves[curve][x] = summarize(rs)
+    paper_k = dict(zip(fig3["history"]["k"], fig3["history"]["mu_sr"], strict=True))
+    paper_h = dict(zip(fig3["horizon"]["h"], fig3["horizon"]["mu_sr"], strict=True))
+    best_k = manifest["derived"].get("best_k")
+    xs = sorted(set(curves["history"]) | set(curves["horizon"]) | set(paper_k))
+    rows = []
+    for x in xs:
+        k, h = curves["history"].get(x, {}), curves["horizon"].get(x, {})
+        rows.append({"x": x, "mu_sr_k": k.get("mu_sr"), "sigma_sr_k": k.get("sigma_sr"), "mse_k": k.get("mse"),
+                     "seeds_k": _seeds(k, expected) if x in curves["history"] else "—",
+                     "paper_mu_sr_k": paper_k.get(x),
+                     "mu_sr_h": h.get("mu_sr"), "sigma_sr_h": h.get("sigma_sr"), "mse_h": h.get("mse"),
+                     "seeds_h": _seeds(h, expected) if x in curves["horizon"] else "—",
+                     "paper_mu_sr_h": paper_h.get(x)})
+    table = Table([
+        Column("x", "k / h"), Column("mu_sr_k", "μ_SR (k, h = 1)", _num(1)), Column("sigma_sr_k", "σ_SR", _num(2)),
+        Column("mse_k", "MSE", _num(4)), Column("seeds_k", "seeds"), Column("paper_mu_sr_k", "paper μ_SR (k)", _num(1)),
+        Column("mu_sr_h", f"μ_SR (h, k = {best_k if best_k is not None else '?'})", _num(1)),
+        Column("sigma_sr_h", "σ_SR", _num(2)), Column("mse_h", "MSE", _num(4)), Column("seeds_h", "seeds"),
+        Column("paper_mu_sr_h", f"paper μ_SR (h, k = {fig3['best_k']})", _num(1)),
+    ], rows)  # fmt: skip
+
+    def draw(ax) -> None:
+        for curve, color, marker, label, pdata in (
+            ("history", BLUE, "o", "History length", paper_k), ("horizon", GREEN, "s", "Prediction horizon", paper_h)
+        ):
+            pts = sorted((x, s["mu_sr"]) for x, s in curves[curve].items() if s.get("n"))
+            if pts:
+                ax.plot(*zip(*pts, strict=True), color=color, marker=marker, markersize=5, linewidth=1.5,
+                        label=f"{label} (twin)")
+            ax.plot(list(pdata), list(pdata.values()), color=color, marker=marker, markersize=3, linestyle=":",
+                    linewidth=1, alpha=0.5, label=f"{label} (paper)")
+        ax.set_xlim(0.55, 10.45)
+        ax.set_ylim(0, 100)
+        ax.set_xlabel("History length $k$ / Prediction horizon $h$")
+        ax.set_ylabel(r"Mean success rate $\mu_{SR}$")
+        ax.legend(loc="lower right", fontsize=8)
+
+    png = _figure(out / "history-horizon", draw, (6.4, 3.4))
+    notes = [f"Stage 1: k sweep at h = 1; stage 2: h sweep at the best k = {best_k} (highest μ_SR, ties to the "
+             f"larger k). The paper chose k = {fig3['best_k']}."]
+    claims = [_claim_history(paper, curves["history"]), _claim_horizon(paper, curves["horizon"])]
+    return StudyReport("history-horizon", manifest["title"], manifest, table, png, notes, claims)
+
+
+def _complete(points: Mapping[Any, Mapping[str, Any]]) -> dict[Any, Mapping[str, Any]]:
+    return {x: s for x, s in points.items() if s.get("n")}
+
+
+def _claim_history(paper, points) -> Claim:
+    pts = _complete(points)
+    if len(pts) < 3 or min(pts) != min(points) or max(pts) != max(points):
+        return _claim(paper, "history_helps", "not enough cells", f"{len(pts)}/{len(points)} k values done.")
+    ks = sorted(pts)
+    mu = [pts[k]["mu_sr"] for k in ks]
+    rho = spearman(ks, mu)
+    gap = max(mu) - mu[0]
+    ok = gap >= 10 and rho > 0
+    return _claim(paper, "history_helps", "holds" if ok else "does not hold",
+                  f"μ_SR(k = {ks[0]}) = {mu[0]:.1f} %, best {max(mu):.1f} % (gap {gap:.1f} points), Spearman ρ(k, "
+                  f"μ_SR) = {rho:.2f} (holds when the gap is >= 10 points and ρ > 0).")
+
+
+def _claim_horizon(paper, points) -> Claim:
+    pts = _complete(points)
+    if len(pts) < 2:
+        return _claim(paper, "horizon_flat", "not enough cells", f"{len(pts)} h values done.")
+    mu = [s["mu_sr"] for s in pts.values()]
+    spread = max(mu) - min(mu)
+    return _claim(paper, "horizon_flat", "holds" if spread <= 10 else "does not hold",
+                  f"μ_SR over h in {min(mu):.1f}-{max(mu):.1f} % (spread {spread:.1f} points; the paper's is 6.7; "
+                  f"holds at <= 10).")
+
+
+def _component_table(paper_table) -> Table:
+    return Table([
+        Column("model", "Model"), Column("mu_sr", "μ_SR", _num(1)), Column("sigma_sr", "σ_SR", _num(2)),
+        Column("mse", "MSE", _num(4)), Column("n_params", "n_θ", _int), Column("seeds", "seeds"),
+        Column("paper_mu_sr", "paper μ_SR", _num(1)), Column("paper_sigma_sr", "paper σ_SR", _num(2)),
+        Column("paper_mse", "paper MSE", _num(4)), Column("paper_n_params", "paper n_θ", _int),
+    ])  # fmt: skip
+
+
+def _claim_best(paper, cid: str, summaries, margin: float) -> Claim:
+    done = {n: s for n, s in summaries.items() if s.get("n")}
+    if "feedforward" not in done or len(done) < 2:
+        return _claim(paper, cid, "not enough cells", f"{len(done)}/{len(summaries)} rows done.")
+    ff = done["feedforward"]["mu_sr"]
+    rival, best_other = max(((n, s["mu_sr"]) for n, s in done.items() if n != "feedforward"), key=lambda t: t[1])
+    if ff >= best_other + margin:
+        verdict = "holds"
+    elif ff >= best_other:
+        verdict = "partly" if margin else "holds"
+    else:
+        verdict = "does not hold"
+    extra = f" (the claim needs a {margin:.0f}-point lead)" if margin else ""
+    return _claim(paper, cid, verdict, f"feedforward μ_SR {ff:.1f} % vs best other ({rival}) {best_other:.1f} %{extra}.")
+
+
+def report_sensor(manifest, results, paper, out: Path) -> StudyReport:
+    rows, summaries = _row_study(manifest, results, paper["table_2"], list(paper["table_2"]["rows"]),
+                                 label_of=lambda n: paper["table_2"]["rows"].get(n, {}).get("label", n))
+    table = _component_table(paper["table_2"])
+    table.rows = rows
+    claims = [_claim_best(paper, "sensor_feedforward_best", summaries, 0.0)]
+    return StudyReport("sensor", manifest["title"], manifest, table, None, [], claims)
+
+
+def report_heads(manifest, results, paper, out: Path) -> StudyReport:
+    rows, summaries = _row_study(manifest, results, paper["table_3"], list(paper["table_3"]["rows"]),
+                                 label_of=lambda n: paper["table_3"]["rows"].get(n, {}).get("label", n))
+    table = _component_table(paper["table_3"])
+    table.rows = rows
+    claims = [_claim_best(paper, "head_feedforward_best", summaries, 10.0)]
+    return StudyReport("heads", manifest["title"], manifest, table, None, [], claims)
+
+
+def report_demos(manifest, results, paper, out: Path) -> StudyReport:
+    fig4 = paper["figure_4"]
+    expected = _expected_seeds(manifest)
+    bc = [e for e in manifest["entries"] if "x" in e["role"]]
+    groups = {x: summarize(rs) for (x,), rs in group_results(bc, results, ("x",)).items()}
+    base_entries = [e for e in manifest["entries"] if "baseline" in e["role"]]
+    baseline = summarize([results[e["key"]] for e in base_entries if e["key"] in results])
+    policy = base_entries[0]["role"]["baseline"] if base_entries else None
+    paper_at = {m: i for i, m in enumerate(fig4["m_text"])}
+    rows = []
+    for m in sorted(groups):
+        s, i = groups[m], paper_at.get(m)
+        rows.append({"m": m, **{k: s.get(k) for k in ("min_sr", "median_sr", "max_sr", "mu_sr", "sigma_sr", "mse")},
+                     "seeds": _seeds(s, expected),
+                     "paper_min": fig4["min"][i] if i is not None else None,
+                     "paper_median": fig4["median"][i] if i is not None else None,
+                     "paper_max": fig4["max"][i] if i is not None else None})
+    rows.append({"m": f"{policy or 'stride'} (baseline)", "mu_sr": baseline.get("mu_sr"),
+                 "median_sr": baseline.get("mu_sr"), "seeds": f"{baseline.get('n', 0)}/1",
+                 "paper_median": fig4["stride_search"]})
+    table = Table([
+        Column("m", "m"), Column("min_sr", "min SR", _num(1)), Column("median_sr", "median SR", _num(1)),
+        Column("max_sr", "max SR", _num(1)), Column("mu_sr", "μ_SR", _num(1)), Column("sigma_sr", "σ_SR", _num(2)),
+        Column("mse", "MSE", _num(4)), Column("seeds", "seeds"), Column("paper_min", "paper min", _num(1)),
+        Column("paper_median", "paper median", _num(1)), Column("paper_max", "paper max", _num(1)),
+    ], rows)  # fmt: skip
+
+    def draw(ax) -> None:
+        pts = sorted((m, s) for m, s in groups.items() if s.get("n"))
+        if pts:
+            ms = [m for m, _ in pts]
+            ax.fill_between(ms, [s["min_sr"] for _, s in pts], [s["max_sr"] for _, s in pts], color=BLUE, alpha=0.12,
+                            linewidth=0, label="Min–Max range (twin)")
+            ax.plot(ms, [s["median_sr"] for _, s in pts], color=BLUE, marker="o", markersize=6, linewidth=1.5,
+                    label="Median (twin)")
+        ax.plot(fig4["m_text"], fig4["median"], color=BLUE, marker="o", markersize=3, linestyle=":", linewidth=1,
+                alpha=0.5, label="Median (paper)")
+        if baseline.get("n"):
+            ax.axhline(baseline["mu_sr"], color=GREEN, linestyle="--", linewidth=1.8,
+                       label=f"Stride search ({policy}, twin)")
+        ax.axhline(fig4["stride_search"], color=GREEN, linestyle=":", linewidth=1, alpha=0.5,
+                   label="Stride search (paper)")
+        ax.set_xlim(-4.5, 314.5)
+        ax.set_ylim(0, 105)
+        ax.set_xlabel("Number of demonstrations $m$")
+        ax.set_ylabel(r"Mean success rate $\mu_{\mathrm{SR}}$")
+        ax.legend(loc="lower right", fontsize=7, framealpha=0.8)
+
+    png = _figure(out / "demos", draw, (6.4, 3.4))
+    notes = ["min, median and max of the per-seed success rates; the baseline runs once on the same J test poses.",
+             "The paper's text trains m in {10, 25, 50, 75, ...}; its figure's data sit at x = 10, 30, 50, 70: the "
+             "paper columns are matched by position."]
+    if policy == "stride":
+        notes.append("No tuned stride config ships for this connector in the car_door setup (the old tunings knew "
+                     "the true socket pose), so the baseline is the default stride search.")
+    claims = [_claim_demos(paper, groups), _claim_stride(paper, groups, baseline)]
+    return StudyReport("demos", manifest["title"], manifest, table, png, notes, claims)
+
+
+def _claim_demos(paper, groups) -> Claim:
+    pts = _complete(groups)
+    if len(pts) < 3:
+        return _claim(paper, "demos_more_is_better", "not enough cells", f"{len(pts)}/{len(groups)} m values done.")
+    ms = sorted(pts)
+    med = [pts[m]["median_sr"] for m in ms]
+    rho = spearman(ms, med)
+    ok = rho > 0 and med[-1] > med[0]
+    return _claim(paper, "demos_more_is_better", "holds" if ok else "does not hold",
+                  f"median SR {med[0]:.1f} % at m = {ms[0]} → {med[-1]:.1f} % at m = {ms[-1]}, Spearman ρ(m, median) "
+                  f"= {rho:.2f}.")
+
+
+def _claim_stride(paper, groups, baseline) -> Claim:
+    big = {m: s for m, s in _complete(groups).items() if m >= 200}
+    if not big or not baseline.get("n"):
+        return _claim(paper, "demos_beat_stride", "not enough cells", "needs m >= 200 and the stride baseline.")
+    beats = {m: s["median_sr"] > baseline["mu_sr"] for m, s in big.items()}
+    detail = ", ".join(f"m = {m}: {big[m]['median_sr']:.1f} %" for m in sorted(big))
+    return _claim(paper, "demos_beat_stride", "holds" if all(beats.values()) else "does not hold",
+                  f"stride search {baseline['mu_sr']:.1f} %; BC median {detail}.")
+
+
+def report_connectors(manifest, results, paper, out: Path) -> StudyReport:
+    from connector_bc.connectors import load_connector
+
+    t4 = paper["table_4"]
+    expected = _expected_seeds(manifest)
+    groups = {c: summarize(rs) for (c,), rs in group_results(manifest["entries"], results, ("row",)).items()}
+    names = list(groups)
+
+    def steps(v: float | None) -> str:
+        return "—" if v is None else f"{v / CONTROL_HZ:.2f} ({v:.0f})"
+
+    metrics = [("μ_SR", lambda s, c: _num(1)(s.get("mu_sr")), lambda p: _num(1)(p.get("mu_sr"))),
+               ("σ_SR", lambda s, c: _num(2)(s.get("sigma_sr")), lambda p: _num(2)(p.get("sigma_sr"))),
+               ("t_demonstrator s (steps)", lambda s, c: steps(s.get("mean_steps_demos")),
+                lambda p: f"{p['t_human_s']:.2f} ({p['t_human_steps']})" if p else "—"),
+               ("t_bc s (steps)", lambda s, c: steps(s.get("mean_steps_bc")),
+                lambda p: f"{p['t_bc_s']:.2f} ({p['t_bc_steps']})" if p else "—"),
+               ("Tolerance (mm)", lambda s, c: f"{load_connector(c).tolerance.lateral_range * 1e3:g}",
+                lambda p: _text(p.get("tolerance_mm")) if p else "—"),
+               ("seeds", lambda s, c: _seeds(s, expected), lambda p: "3")]
+    columns = [Column("metric", "")]
+    for c in names:
+        columns += [Column(f"{c}", f"{c} (twin)"), Column(f"paper_{c}", f"{c} (paper)")]
+    rows = []
+    for label, twin, pap in metrics:
+        row: dict[str, Any] = {"metric": label}
+        for c in names:
+            row[c] = twin(groups[c], c)
+            row[f"paper_{c}"] = pap(t4["rows"].get(c, {}))
+        rows.append(row)
+    table = Table(columns, rows)
+    notes = ["Times on successful trials at 20 Hz; t_demonstrator is the mean length of the training "
+             "demonstrations (the scripted human-like expert), t_bc of the successful BC trials."]
+    claims = [_claim_connectors(paper, groups), _claim_speed(paper, groups)]
+    return StudyReport("connectors", manifest["title"], manifest, table, None, notes, claims)
+
+
+def _claim_connectors(paper, groups) -> Claim:
+    done = _complete(groups)
+    if len(done) < len(groups) or not done:
+        return _claim(paper, "connectors_high", "not enough cells", f"{len(done)}/{len(groups)} connectors done.")
+    mus = {c: s["mu_sr"] for c, s in done.items()}
+    low = min(mus.values())
+    verdict = "holds" if low >= 85 else ("partly" if np.mean(list(mus.values())) >= 85 else "does not hold")
+    return _claim(paper, "connectors_high", verdict,
+                  f"μ_SR " + ", ".join(f"{c} {v:.1f}" for c, v in mus.items())
+                  + f" % (mean {np.mean(list(mus.values())):.1f} %; holds when every connector is >= 85 %).")
+
+
+def _claim_speed(paper, groups) -> Claim:
+    ratios = {c: s["mean_steps_bc"] / s["mean_steps_demos"] for c, s in _complete(groups).items()
+              if s.get("mean_steps_bc") and s.get("mean_steps_demos")}
+    if not ratios:
+        return _claim(paper, "bc_slower_than_demos", "not enough cells", "no successful BC trials yet.")
+    mean = float(np.mean(list(ratios.values())))
+    return _claim(paper, "bc_slower_than_demos", "holds" if 1.0 < mean <= 1.5 else "does not hold",
+                  "t_bc / t_demonstrator " + ", ".join(f"{c} {r:.2f}" for c, r in ratios.items())
+                  + f" (mean {mean:.2f}; the paper's is 1.10; holds for a mean in (1, 1.5]).")
+
+
+def _describe(config: Mapping[str, Any]) -> str:
+    d = config["data"]
+    if config["kind"] != "bc":
+        return f"{config['policy']} {d['connector']}"
+    parts = [config["vision"] + (f"/{config['readout']}" if config.get("readout") else ""), config["sensor"],
+             config["head"], f"k{config['history']} h{config['horizon']}", d["connector"]]
+    if config.get("max_demos"):
+        parts.append(f"m{config['max_demos']}")
+    return " ".join(parts)
+
+
+def report_mse_vs_success(manifest, results, paper, out: Path) -> StudyReport:
+    groups: dict[str, list[dict]] = {}
+    for r in results.values():
+        if r["kind"] == "bc":
+            group = {k: v for k, v in r["config"].items() if k != "seed"}
+            groups.setdefault(stable_hash(group), []).append(r)
+    rows = []
+    for rs in groups.values():
+        s = summarize(rs)
+        rows.append({"config": _describe(rs[0]["config"]), "mse": s["mse"], "mu_sr": s["mu_sr"],
+                     "sigma_sr": s["sigma_sr"], "seeds": str(s["n"]), "setup": rs[0]["config"]["data"]["setup"]})
+    rows.sort(key=lambda r: r["mse"])
+    table = Table([Column("config", "config (vision sensor head k h connector [m])"), Column("mse", "MSE", _num(4)),
+                   Column("mu_sr", "μ_SR", _num(1)), Column("sigma_sr", "σ_SR", _num(2)), Column("seeds", "seeds")],
+                  rows)
+
+    def draw(ax) -> None:
+        for setup, color in (("car_door", BLUE), ("positioning", GREEN)):
+            pts = [(r["mse"], r["mu_sr"]) for r in rows if r["setup"] == setup]
+            if pts:
+                ax.scatter(*zip(*pts, strict=True), color=color, s=22, label=f"{setup} setup")
+        ax.set_xlabel("Lowest validation MSE across seeds")
+        ax.set_ylabel(r"Mean success rate $\mu_{SR}$")
+        ax.set_ylim(-3, 103)
+        ax.legend(loc="best", fontsize=8)
+
+    png = _figure(out / "mse-vs-success", draw, (5.2, 3.6))
+    claims = [_claim_mse(paper, rows)]
+    notes = ["One point per config (cells grouped over seeds), every BC cell under this folder."]
+    return StudyReport("mse-vs-success", manifest["title"], manifest, table, png, notes, claims)
+
+
+def _claim_mse(paper, rows) -> Claim:
+    car = [r for r in rows if r["setup"] == "car_door"] or rows  # one task: MSEs of different tasks don't compare
+    if len(car) < 3:
+        return _claim(paper, "mse_not_success", "not enough cells", f"{len(car)} configs done (needs 3).")
+    lowest = min(car, key=lambda r: r["mse"])
+    best = max(car, key=lambda r: r["mu_sr"])
+    rho = spearman([r["mse"] for r in car], [r["mu_sr"] for r in car])
+    holds = best["mu_sr"] - lowest["mu_sr"] >= 10 or not (rho <= -0.7)
+    return _claim(paper, "mse_not_success", "holds" if holds else "does not hold",
+                  f"over {len(car)} car-door configs the lowest MSE ({lowest['config']}, {lowest['mse']:.4f}) has "
+                  f"μ_SR {lowest['mu_sr']:.1f} % vs the best {best['mu_sr']:.1f} % ({best['config']}); Spearman "
+                  f"ρ(MSE, μ_SR) = {rho:.2f} (holds unless the lowest MSE is within 10 points of the best and "
+                  f"ρ <= -0.7).")
+
+
+RENDERERS: dict[str, Callable[..., StudyReport]] = {
+    "backbones": report_backbones,
+    "history-horizon": report_history_horizon,
+    "sensor": report_sensor,
+    "heads": report_heads,
+    "demos": report_demos,
+    "connectors": report_connectors,
+    "mse-vs-success": report_mse_vs_success,
+}
+
+
+# --- writing ----------------------------------------------------------------------------------------
+
+
+def load_manifests(out: Path) -> dict[str, dict[str, Any]]:
+    import json
+
+    found = {p.stem: json.loads(p.read_text()) for p in (Path(out) / "studies").glob("*.json")}
+    return {n: found[n] for n in PAPER_ORDER if n in found}
+
+
+def _markdown(rep: StudyReport, paper: Mapping[str, Any]) -> str:
+    m = rep.manifest
+    source = paper.get(m["source"], {}) if m["source"] != "claims" else {}
+    lines = [f"# {rep.title}" + (f" ({source.get('name')})" if source else ""), ""]
+    lines += [f"> {line}" if not line.startswith("-") else f"> {line}" for line in m["header"]]
+    lines += ["", f"Command: `{m['command']}`" if m.get("command") else "",
+              f"Cells: {m['cells_done']}/{m['cells_total']} done" + ("" if m.get("complete") else " (incomplete)")
+              + (f"; blocked: {m['blocked']}" if m.get("blocked") else "") + f"; updated {m['updated']}.", ""]
+    if source:
+        lines += [f"Paper setting: {source.get('setting', '')}.", ""]
+    lines += [rep.table.markdown(), ""]
+    if rep.figure is not None:
+        lines += [f"![{rep.name}]({rep.figure.name}) ([PDF]({rep.figure.with_suffix('.pdf').name}))", ""]
+    lines += [f"- {n}" for n in rep.notes]
+    if rep.claims:
+        lines += ["", "Does the finding hold in the twin?", ""] + [f"- {c.line()}" for c in rep.claims]
+    return "\n".join(lines).replace("\n\n\n", "\n\n") + "\n"
+
+
+def write_report(out: Path, names: Sequence[str] | None = None, report_dir: Path | None = None) -> dict[str, Any]:
+    """Render the studies of ``out`` (all with a manifest, or ``names``) into ``report_dir``
+    (default ``out/report``): <study>.md/.csv/[.png/.pdf] and index.html. Returns the paths."""
+    out = Path(out)
+    report_dir = Path(report_dir or out / "report")
+    report_dir.mkdir(parents=True, exist_ok=True)
+    paper = paper_values()
+    results = load_results(out)
+    manifests = load_manifests(out)
+    if manifests and "mse-vs-success" not in manifests:  # the scatter needs no run of its own
+        first = next(iter(manifests.values()))
+        manifests["mse-vs-success"] = {**first, "study": "mse-vs-success", "source": "claims", "entries": [],
+                                       "title": "Validation MSE vs success over every cell", "derived": {},
+                                       "command": "", "cells_total": 0, "cells_done": 0, "blocked": None}
+    if names is not None:
+        manifests = {n: m for n, m in manifests.items() if n in names}
+    reports = []
+    for name, manifest in manifests.items():
+        rep = RENDERERS[name](manifest, results, paper, report_dir)
+        (report_dir / f"{name}.md").write_text(_markdown(rep, paper))
+        rep.table.write_csv(report_dir / f"{name}.csv")
+        reports.append(rep)
+    index = report_dir / "index.html"
+    index.write_text(_html(reports, paper))
+    return {"dir": report_dir, "index": index, "studies": [r.name for r in reports],
+            "claims": [c for r in reports for c in r.claims]}
+
+
+_CSS = """body{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222}
+table{border-collapse:collapse;font-size:13px;margin:1em 0}td,th{border:1px solid #ccc;padding:3px 7px;text-align:right}
+td:first-child,th:first-child{text-align:left}th{background:#eef}.header{background:#fff6dd;padding:.5em 1em;
+font-size:13px}.holds{color:#176}.does-not-hold{color:#a22}.partly{color:#a60}img{max-width:100%}"""
+
+
+def _html(reports: Sequence[StudyReport], paper: Mapping[str, Any]) -> str:
+    esc = html.escape
+    parts = ["<!doctype html><html><head><meta charset='utf-8'><title>connector-bc: the paper's studies in the twin"
+             f"</title><style>{_CSS}</style></head><body>",
+             "<h1>The paper's studies in the MuJoCo twin</h1>"]
+    if reports:
+        parts.append("<div class='header'>" + "<br>".join(esc(x) for x in reports[0].manifest["header"]) + "</div>")
+    parts.append("<h2>Does the finding hold in the twin?</h2><ul>")
+    for rep in reports:
+        for c in rep.claims:
+            cls = c.verdict.replace(" ", "-")
+            parts.append(f"<li><b class='{cls}'>{esc(c.verdict)}</b> — {esc(c.paper)} <i>({esc(c.source)}, "
+                         f"{esc(rep.name)})</i><br>Twin: {esc(c.detail)}</li>")
+    parts.append("</ul>")
+    for rep in reports:
+        m = rep.manifest
+        source = paper.get(m["source"], {}) if m["source"] != "claims" else {}
+        parts.append(f"<h2 id='{esc(rep.name)}'>{esc(rep.title)}" + (f" ({esc(source['name'])})" if source else "")
+                     + "</h2>")
+        if m["header"] != reports[0].manifest["header"]:
+            parts.append("<div class='header'>" + "<br>".join(esc(x) for x in m["header"]) + "</div>")
+        parts.append(f"<p>Command: <code>{esc(m.get('command') or '')}</code><br>Cells {m['cells_done']}/"
+                     f"{m['cells_total']}{'' if m.get('complete') else ' (incomplete)'}; updated {esc(m['updated'])}"
+                     + (f"<br>Paper setting: {esc(source.get('setting', ''))}" if source else "") + "</p>")
+        parts.append(rep.table.html())
+        if rep.figure is not None:
+            parts.append(f"<p><img src='{esc(rep.figure.name)}' alt='{esc(rep.name)}'><br><a href="
+                         f"'{esc(rep.figure.with_suffix('.pdf').name)}'>PDF</a> · <a href='{esc(rep.name)}.csv'>CSV</a>"
+                         "</p>")
+        else:
+            parts.append(f"<p><a href='{esc(rep.name)}.csv'>CSV</a></p>")
+        parts += ["<ul>"] + [f"<li>{esc(n)}</li>" for n in rep.notes] + ["</ul>"]
+    parts.append("</body></html>")
+    return "\n".join(parts)
+
+
+__all__ = ["RENDERERS", "Claim", "Table", "load_manifests", "paper_values", "spearman", "write_report"]

@@ -1,0 +1,169 @@
+"""Scales of a study: the paper's exact protocol, and documented reductions of it.
+
+A :class:`Scale` holds every number a study takes from the protocol (image size, backbones,
+grids, N, J, seeds, epochs, sweeps). ``reductions`` lists, in words, each place where a scale
+departs from the paper; the report prints them in its header, so nobody mistakes one scale for
+another.
+
+| scale   | vision                                   | px  | seeds | J  | epochs | demos (108 / 300) | for                |
+|---------|------------------------------------------|-----|-------|----|--------|-------------------|--------------------|
+| `paper` | regnet_x_3_2gf (Table I: all 25)         | 224 | 0,1,2 | 30 | 10     | 3x6x6 / 3x10x10   | a GPU / Ray cluster |
+| `cpu`   | small_cnn, spatial-softmax (`cpu` preset) | 96  | 0,1,2 | 30 | 10     | 3x6x6 / 3x10x10   | a 2-core CPU        |
+| `tiny`  | small_cnn 8-8 (`tiny` preset), connector D | 32  | 0     | 2  | 1      | 3 / 3             | tests               |
+
+``cpu`` backbones (Table I): torchvision models train at 37-57 samples/s at 96 px on the 2-core dev
+box versus ~350-500 for small_cnn (policy/presets.py), so the 25-model sweep (75 cells of hours
+each) is out of reach. The ``cpu`` table compares the three small_cnn readouts (spatial_softmax,
+flatten, gap) and adds one torchvision CNN, resnet18, at 64 px (about 2.25x fewer FLOPs than at
+96 px; an estimated 20-30 min of training per cell, so its 3 cells add about 1.5 h), on its own
+64 px dataset. All other protocol numbers (seeds, J, N, epochs, lr, batch, val-MSE selection,
+grids, k and h of each study) are the paper's.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+
+@dataclass(frozen=True)
+class Backbone:
+    """One row of the backbones study: a registered vision backbone, with an image size when it
+    differs from the scale's and a readout for small_cnn."""
+
+    vision: str
+    readout: str | None = None
+    image_size: int | None = None
+
+    @property
+    def label(self) -> str:
+        parts = [self.vision] + ([self.readout] if self.readout else [])
+        if self.image_size:
+            parts.append(f"{self.image_size}px")
+        return " / ".join(parts)
+
+
+def _torchvision_backbones() -> tuple[Backbone, ...]:
+    from connector_bc.policy.vision import TORCHVISION_BACKBONES
+
+    return tuple(Backbone(name) for name in TORCHVISION_BACKBONES)
+
+
+@dataclass(frozen=True)
+class Scale:
+    name: str
+    preset: str
+    """Policy preset (connector_bc.policy.presets) that every cell starts from."""
+    image_size: int
+    vision: str | None
+    """The default vision backbone (None: the preset's)."""
+    pretrained: str | None
+    """torchvision Weights member for torchvision backbones (None: random init)."""
+    backbones: tuple[Backbone, ...] | None
+    """Table I rows; None = the 25 torchvision backbones."""
+    seeds: tuple[int, ...] = (0, 1, 2)
+    trials: int = 30
+    """J test trials per cell (on the dataset's stored test poses)."""
+    test_poses: int = 30
+    """Test poses stored in every dataset (at least ``trials``), so --trials does not change the data."""
+    epochs: int = 10
+    select_by: str = "val-mse"
+    car_door: str = "car_door"
+    """The connector of the car-door studies (Table I-III, Figs. 3-4)."""
+    connectors: tuple[str, ...] = ("A", "B", "C", "D")
+    grid_108: str = "3,6,6"
+    grid_300: str = "3,10,10"
+    val_108: int = 10
+    val_300: int = 30
+    history_values: tuple[int, ...] = (1, 3, 5, 7, 10)
+    horizon_values: tuple[int, ...] = (1, 3, 5, 7, 10)
+    demo_counts: tuple[int, ...] = (10, 25, 50, 75, 100, 200, 300)
+    sensors: tuple[str, ...] = ("feedforward", "lstm", "rocket", "cnn1d")
+    heads: tuple[str, ...] = ("feedforward", "transformer_full", "transformer_encoder")
+    latency_steps: int = 200
+    """Timed select_action steps per cell for t_inf,max (after 20 warm-up steps)."""
+    cpus_per_cell: float = 1
+    gpus_per_cell: float = 0
+    """Ray resources per cell."""
+    reductions: tuple[str, ...] = field(default=())
+    """How this scale departs from the paper's protocol, one line each."""
+
+    def backbone_rows(self) -> tuple[Backbone, ...]:
+        return self.backbones if self.backbones is not None else _torchvision_backbones()
+
+    def with_overrides(self, *, seeds: tuple[int, ...] | None = None, trials: int | None = None,
+                       random_init: bool = False) -> Scale:
+        """The scale with the command line's --seeds / --trials / --random-init; each departure
+        from the paper is added to ``reductions``."""
+        changes: dict = {}
+        notes = list(self.reductions)
+        if seeds is not None and tuple(seeds) != self.seeds:
+            changes["seeds"] = tuple(seeds)
+            notes.append(f"seeds {','.join(map(str, seeds))} instead of {','.join(map(str, self.seeds))}")
+        if trials is not None and trials != self.trials:
+            changes["trials"] = trials
+            notes.append(f"J = {trials} test trials per cell instead of {self.trials}")
+        if random_init and self.pretrained is not None:
+            changes["pretrained"] = None
+            notes.append("randomly initialised backbones instead of pretrained weights")
+        return dataclasses.replace(self, **changes, reductions=tuple(notes)) if changes else self
+
+    def header(self) -> list[str]:
+        """The lines the report prints above every table."""
+        from connector_bc.policy.presets import get_preset
+
+        vision = self.vision
+        if vision is None:
+            preset = get_preset(self.preset).vision
+            vision = f"{preset.name} {'-'.join(map(str, preset.channels))} / {preset.readout}"
+        init = f"pretrained {self.pretrained}" if self.pretrained else "random init"
+        lines = [f"scale `{self.name}`: preset {self.preset}, {self.image_size} px, vision {vision} ({init}), "
+                 f"seeds {','.join(map(str, self.seeds))}, J = {self.trials} test trials per cell, epochs "
+                 f"{self.epochs}, checkpoint selection by {self.select_by}"]
+        if self.reductions:
+            lines += ["reductions from the paper's protocol:"] + [f"- {r}" for r in self.reductions]
+        else:
+            lines.append("the paper's protocol, no reductions (the twin instead of the real robot)")
+        return lines
+
+
+SCALES: dict[str, Scale] = {
+    "paper": Scale(
+        name="paper", preset="paper", image_size=224, vision="regnet_x_3_2gf", pretrained="DEFAULT",
+        backbones=None, cpus_per_cell=4, gpus_per_cell=1,
+    ),
+    "cpu": Scale(
+        name="cpu", preset="cpu", image_size=96, vision=None, pretrained=None,
+        backbones=(Backbone("small_cnn", "spatial_softmax"), Backbone("small_cnn", "flatten"),
+                   Backbone("small_cnn", "gap"), Backbone("resnet18", image_size=64)),
+        reductions=(
+            "vision backbone small_cnn 32-64-64-64 with a spatial-softmax readout (the `cpu` preset) "
+            "instead of regnet_x_3_2gf, randomly initialised",
+            "96 x 96 px images instead of 224 x 224",
+            "Table I: small_cnn with its three readouts (spatial_softmax, flatten, gap) and resnet18 at 64 px "
+            "(random init) instead of the 25 pretrained torchvision backbones",
+        ),
+    ),
+    "tiny": Scale(
+        name="tiny", preset="tiny", image_size=32, vision=None, pretrained=None,
+        backbones=(Backbone("small_cnn", "spatial_softmax"), Backbone("small_cnn", "gap")),
+        seeds=(0,), trials=2, test_poses=2, epochs=1, car_door="D", connectors=("D",),
+        grid_108="1,1,3", grid_300="1,1,3", val_108=1, val_300=1,
+        history_values=(1, 2), horizon_values=(1, 2), demo_counts=(1, 3),
+        sensors=("feedforward", "lstm"), heads=("feedforward", "transformer_encoder"), latency_steps=5,
+        reductions=(
+            "a smoke test, not a result: connector D instead of the car door, 3 demos, N = 1, the `tiny` "
+            "preset (small_cnn 8-8, 32 px), 1 epoch, 1 seed, J = 2, shortened sweeps",
+        ),
+    ),
+}
+
+
+def get_scale(name: str) -> Scale:
+    try:
+        return SCALES[name]
+    except KeyError:
+        raise ValueError(f"unknown scale {name!r}; known: {', '.join(SCALES)}") from None
+
+
+__all__ = ["SCALES", "Backbone", "Scale", "get_scale"]

@@ -1,0 +1,377 @@
+"""The paper's studies (§IV) as sets of cells, and the runner that executes only the missing ones.
+
+A study is a list of stages. A stage maps (scale, the studies's results so far) to entries: a
+cell plus its role in the study's table or figure (row, curve, x). Only ``history-horizon`` has two
+stages (the h sweep runs at the best k of the k sweep). :func:`run_studies` runs the stages of
+several studies round by round, each round as one batch of distinct cells on the backend, and
+writes a manifest per study (``OUT/studies/<name>.json``) that the report reads.
+
+| study            | paper     | cells (cpu scale, 3 seeds)                                              |
+|------------------|-----------|-------------------------------------------------------------------------|
+| backbones        | Table I   | 4 backbones x 3 = 12 (paper scale: 25 x 3 = 75), k = 5, h = 1, 108 demos |
+| history-horizon  | Fig. 3    | k in {1,3,5,7,10} at h = 1, then h in {1,3,5,7,10} at the best k: 27    |
+| sensor           | Table II  | 4 sensor backbones x 3 = 12, k = h = 10                                   |
+| heads            | Table III | 3 heads x 3 = 9 (the feedforward row is the sensor study's)              |
+| demos            | Fig. 4    | m in {10,25,50,75,100,200,300} x 3 = 21 on one 300-demo set, + stride    |
+| connectors       | Table IV  | A-D x 3 = 12, positioning setup, 300 demos                               |
+| mse-vs-success   | §V        | none: a scatter over every cell run so far                               |
+| paper            | all       | the union                                                                |
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import math
+import sys
+import time
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from connector_bc.experiments.cells import (
+    BaselineCell, BCCell, Cell, CellContext, DatasetSpec, Paths, load_result, write_json_atomic,
+)  # fmt: skip
+from connector_bc.experiments.scales import Scale
+
+CAR_DOOR_SETUP = "car_door"
+POSITIONING_SETUP = "positioning"
+
+
+@dataclass(frozen=True)
+class Entry:
+    """One cell in a study, with its place in the table or figure (``role``: row, curve, x ...)."""
+
+    cell: Cell
+    role: dict[str, Any]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"key": self.cell.key, "seed": self.cell.seed, "role": self.role}
+
+
+Stage = Callable[[Scale, Mapping[str, Any]], list[Entry]]
+"""(scale, the study's state: derived values and the results of earlier stages) -> entries."""
+
+
+@dataclass(frozen=True)
+class Study:
+    name: str
+    title: str
+    source: str
+    """The key of the paper's values in paper_values.toml (table_1, figure_3, ...)."""
+    stages: tuple[Stage, ...]
+
+
+# --- building cells -----------------------------------------------------------------------------
+
+
+def grid_size(grid: str) -> int:
+    return math.prod(int(p) for p in grid.split(","))
+
+
+def dataset(scale: Scale, connector: str, setup: str, grid: str, val: int, image_size: int | None = None,
+            trials: int | None = None) -> DatasetSpec:
+    return DatasetSpec(connector=connector, setup=setup, grid=grid, val=val,
+                       test=max(scale.test_poses, trials or scale.trials),
+                       image_size=image_size or scale.image_size)
+
+
+def car_door_108(scale: Scale, image_size: int | None = None) -> DatasetSpec:
+    return dataset(scale, scale.car_door, CAR_DOOR_SETUP, scale.grid_108, scale.val_108, image_size)
+
+
+def car_door_300(scale: Scale) -> DatasetSpec:
+    return dataset(scale, scale.car_door, CAR_DOOR_SETUP, scale.grid_300, scale.val_300)
+
+
+def bc_cell(scale: Scale, data: DatasetSpec, seed: int, *, vision: str | None = None, readout: str | None = None,
+            sensor: str | None = None, head: str | None = None, history: int | None = None,
+            horizon: int | None = None, max_demos: int | None = None) -> BCCell:
+    """A BC cell with every field resolved against the scale and its preset, so that equal configs
+    get equal keys whichever study builds them."""
+    from connector_bc.policy.presets import get_preset
+    from connector_bc.policy.vision import vision_spec
+
+    preset = get_preset(scale.preset)
+    vision = vision or scale.vision or preset.vision.name
+    custom = vision_spec(vision).kind == "custom"
+    if max_demos is not None and max_demos >= grid_size(data.grid):
+        max_demos = None  # all of them
+    return BCCell(
+        data=data, seed=seed, trials=scale.trials, preset=scale.preset, vision=vision,
+        readout=(readout or preset.vision.readout) if custom else None,
+        pretrained=None if custom else scale.pretrained,
+        sensor=sensor or preset.sensor.name, head=head or preset.head.name,
+        history=history or preset.history, horizon=horizon or preset.horizon, epochs=scale.epochs,
+        max_demos=max_demos, select_by=scale.select_by, latency_steps=scale.latency_steps,
+    )  # fmt: skip
+
+
+def stride_baseline(data: DatasetSpec, trials: int) -> BaselineCell:
+    """The tuned stride search of (connector, setup) when a tuned config ships, else the default
+    stride search (the car_door-setup tunings were dropped: they knew the true socket pose)."""
+    from connector_bc.baselines.tuning import tuned_path
+
+    path = tuned_path("stride", data.connector, data.setup)
+    if path.is_file():
+        return BaselineCell(data=data, policy="stride-tuned", trials=trials,
+                            tuned_sha=hashlib.sha256(path.read_bytes()).hexdigest()[:16])
+    return BaselineCell(data=data, policy="stride", trials=trials)
+
+
+# --- summaries shared by the stages and the report ---------------------------------------------
+
+
+def summarize(results: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    """Per-group numbers over seeds, success rates in percent: mu/sigma (sample std) as the paper,
+    min/median/max (Fig. 4), the lowest validation MSE across seeds (Table I), the parameter count,
+    the worst-case latency, and mean steps of successful BC trials and of the demonstrations."""
+    results = [r for r in results if r is not None]
+    if not results:
+        return {"n": 0}
+    rates = np.array([100.0 * r["eval"]["success_rate"] for r in results])
+    steps = [e["steps"] for r in results for e in r["eval"]["episodes"] if e["success"]]
+    demo = [r["eval"]["mean_steps_demonstrations"] for r in results if r["eval"].get("mean_steps_demonstrations")]
+    out: dict[str, Any] = {
+        "n": len(results), "seeds": sorted(r["seed"] for r in results),
+        "mu_sr": float(rates.mean()), "sigma_sr": float(rates.std(ddof=1)) if len(rates) > 1 else 0.0,
+        "min_sr": float(rates.min()), "median_sr": float(np.median(rates)), "max_sr": float(rates.max()),
+        "successes": sum(r["eval"]["successes"] for r in results), "trials": sum(r["eval"]["trials"] for r in results),
+        "mean_steps_bc": float(np.mean(steps)) if steps else None,
+        "mean_steps_demos": float(np.mean(demo)) if demo else None,
+    }  # fmt: skip
+    if "train" in results[0]:
+        out["mse"] = min(r["train"]["min_val_mse"] for r in results)
+        out["mse_selected_mean"] = float(np.mean([r["train"]["val_mse"] for r in results]))
+        out["n_params"] = results[0]["n_params"]
+        out["t_inf_max_ms"] = max(r["latency_ms"]["max"] for r in results)
+        out["latency_device"] = results[0]["latency_ms"]["device"]
+        out["seconds_per_epoch"] = float(np.mean([r["timing"]["seconds_per_epoch"] for r in results]))
+    return out
+
+
+def group_results(entries: Iterable[Mapping[str, Any]], results: Mapping[str, Any], by: Sequence[str]
+                  ) -> dict[tuple, list[dict[str, Any]]]:
+    """Results of manifest entries grouped by the role fields ``by`` (missing cells left out)."""
+    groups: dict[tuple, list[dict[str, Any]]] = {}
+    for entry in entries:
+        key = tuple(entry["role"].get(f) for f in by)
+        groups.setdefault(key, [])
+        if (r := results.get(entry["key"])) is not None:
+            groups[key].append(r)
+    return groups
+
+
+def best_history(entries: Sequence[Entry], results: Mapping[str, Any], seeds: Sequence[int]) -> int | None:
+    """The k with the highest mu_SR over the k sweep; ties go to the larger k (the paper's reading:
+    longer histories help). None until every cell of the sweep is done."""
+    groups = group_results([e.to_dict() for e in entries], results, ("x",))
+    if not groups or any(len(v) < len(seeds) for v in groups.values()):
+        return None
+    scored = [(summarize(v)["mu_sr"], k) for (k,), v in groups.items()]
+    return max(scored)[1]
+
+
+# --- the studies ---------------------------------------------------------------------------------
+
+
+def _backbones(scale: Scale, state: Mapping[str, Any]) -> list[Entry]:
+    entries = []
+    for b in scale.backbone_rows():
+        data = car_door_108(scale, b.image_size)
+        for seed in scale.seeds:
+            cell = bc_cell(scale, data, seed, vision=b.vision, readout=b.readout, history=5, horizon=1)
+            entries.append(Entry(cell, {"row": b.label, "vision": b.vision, "readout": cell.readout,
+                                        "image_size": data.image_size}))
+    return entries
+
+
+def _history_sweep(scale: Scale, state: Mapping[str, Any]) -> list[Entry]:
+    data = car_door_108(scale)
+    return [Entry(bc_cell(scale, data, seed, history=k, horizon=1), {"curve": "history", "x": k, "h": 1})
+            for k in scale.history_values for seed in scale.seeds]
+
+
+def _horizon_sweep(scale: Scale, state: Mapping[str, Any]) -> list[Entry]:
+    best_k = best_history(state["entries"][0], state["results"], scale.seeds)
+    if best_k is None:
+        raise StageBlocked("the k sweep is incomplete, so the best k is not known yet")
+    state["derived"]["best_k"] = best_k
+    data = car_door_108(scale)
+    return [Entry(bc_cell(scale, data, seed, history=best_k, horizon=h), {"curve": "horizon", "x": h, "k": best_k})
+            for h in scale.horizon_values for seed in scale.seeds]
+
+
+def _sensor(scale: Scale, state: Mapping[str, Any]) -> list[Entry]:
+    data = car_door_108(scale)
+    return [Entry(bc_cell(scale, data, seed, sensor=s, history=10, horizon=10), {"row": s})
+            for s in scale.sensors for seed in scale.seeds]
+
+
+def _heads(scale: Scale, state: Mapping[str, Any]) -> list[Entry]:
+    data = car_door_108(scale)
+    return [Entry(bc_cell(scale, data, seed, head=h, history=10, horizon=10), {"row": h})
+            for h in scale.heads for seed in scale.seeds]
+
+
+def _demos(scale: Scale, state: Mapping[str, Any]) -> list[Entry]:
+    data = car_door_300(scale)
+    entries = [Entry(bc_cell(scale, data, seed, history=10, horizon=10, max_demos=m), {"x": m})
+               for m in scale.demo_counts for seed in scale.seeds]
+    baseline = stride_baseline(data, scale.trials)
+    entries.append(Entry(baseline, {"baseline": baseline.policy}))
+    return entries
+
+
+def _connectors(scale: Scale, state: Mapping[str, Any]) -> list[Entry]:
+    entries = []
+    for c in scale.connectors:
+        data = dataset(scale, c, POSITIONING_SETUP, scale.grid_300, scale.val_300)
+        entries += [Entry(bc_cell(scale, data, seed, history=10, horizon=10), {"row": c}) for seed in scale.seeds]
+    return entries
+
+
+class StageBlocked(Exception):
+    """A stage needs results of an earlier stage that are not all there (a cell failed)."""
+
+
+STUDIES: dict[str, Study] = {
+    "backbones": Study("backbones", "Vision backbones (k = 5, h = 1, 108 demos)", "table_1", (_backbones,)),
+    "history-horizon": Study("history-horizon", "History length k and prediction horizon h", "figure_3",
+                             (_history_sweep, _horizon_sweep)),
+    "sensor": Study("sensor", "Sensor backbones (k = h = 10)", "table_2", (_sensor,)),
+    "heads": Study("heads", "Action heads (k = h = 10)", "table_3", (_heads,)),
+    "demos": Study("demos", "Number of demonstrations (subsets of one 300-demo set)", "figure_4", (_demos,)),
+    "connectors": Study("connectors", "Connector geometries A-D (positioning setup, 300 demos)", "table_4",
+                        (_connectors,)),
+    "mse-vs-success": Study("mse-vs-success", "Validation MSE vs success over every cell", "claims", ()),
+}
+PAPER_ORDER: tuple[str, ...] = ("backbones", "history-horizon", "sensor", "heads", "demos", "connectors",
+                                "mse-vs-success")
+STUDY_NAMES: tuple[str, ...] = (*PAPER_ORDER, "paper")
+
+
+def resolve_studies(name: str) -> list[Study]:
+    if name == "paper":
+        return [STUDIES[n] for n in PAPER_ORDER]
+    try:
+        return [STUDIES[name]]
+    except KeyError:
+        raise ValueError(f"unknown study {name!r}; known: {', '.join(STUDY_NAMES)}") from None
+
+
+# --- the runner ------------------------------------------------------------------------------------
+
+
+@dataclass
+class StudyState:
+    study: Study
+    entries: list[list[Entry]] = dataclasses.field(default_factory=list)
+    derived: dict[str, Any] = dataclasses.field(default_factory=dict)
+    blocked: str | None = None
+
+    def view(self, results: Mapping[str, Any]) -> dict[str, Any]:
+        return {"entries": self.entries, "results": results, "derived": self.derived}
+
+
+def _log(message: str) -> None:
+    print(f"[study {time.strftime('%H:%M:%S')}] {message}", file=sys.stderr, flush=True)
+
+
+def plan_round(states: Sequence[StudyState], scale: Scale, results: Mapping[str, Any], round_: int) -> list[Entry]:
+    """The entries of stage ``round_`` of every study that has one (and is not blocked)."""
+    out: list[Entry] = []
+    for state in states:
+        if round_ >= len(state.study.stages) or state.blocked:
+            continue
+        try:
+            entries = state.study.stages[round_](scale, state.view(results))
+        except StageBlocked as exc:
+            state.blocked = str(exc)
+            continue
+        state.entries.append(entries)
+        out += entries
+    return out
+
+
+def write_manifest(paths: Paths, state: StudyState, scale: Scale, command: str, results: Mapping[str, Any],
+                   backend: str = "") -> Path:
+    entries = [e for stage in state.entries for e in stage]
+    done = sum(e.cell.key in results for e in entries)
+    manifest = {
+        "study": state.study.name, "title": state.study.title, "source": state.study.source,
+        "scale": dataclasses.asdict(scale), "header": scale.header(), "command": command, "backend": backend,
+        "derived": state.derived, "blocked": state.blocked,
+        "cells_total": len(entries), "cells_done": done,
+        "complete": state.blocked is None and done == len(entries) and len(state.entries) == len(state.study.stages),
+        "entries": [{**e.to_dict(), "stage": i} for i, stage in enumerate(state.entries) for e in stage],
+        "updated": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+    }  # fmt: skip
+    path = Path(paths.out) / "studies" / f"{state.study.name}.json"
+    write_json_atomic(path, manifest)
+    return path
+
+
+def run_studies(names: Sequence[str] | str, scale: Scale, paths: Paths, backend: Any, *, command: str = "",
+                device: str = "auto", dry_run: bool = False) -> dict[str, Any]:
+    """Run the studies' missing cells round by round and write their manifests.
+
+    Returns ``{"studies": {name: manifest path}, "ran": n, "skipped": n, "failed": {key: error}}``.
+    A failed cell is logged and left missing (a re-run retries it); a stage that needs it is
+    blocked and reported.
+    """
+    studies = [s for n in ([names] if isinstance(names, str) else names) for s in resolve_studies(n)]
+    states = [StudyState(s) for s in studies]
+    results: dict[str, Any] = {}
+    failed: dict[str, str] = {}
+    ran = skipped = 0
+    ctx = CellContext(paths=paths, threads=getattr(backend, "threads", 1), device=device)
+    round_ = 0
+    while any(round_ < len(s.study.stages) for s in states):
+        entries = plan_round(states, scale, results, round_)
+        cells = {e.cell.key: e.cell for e in entries}
+        for key in cells:
+            if (r := load_result(paths, key)) is not None:
+                results[key] = r
+        missing = [c for k, c in cells.items() if k not in results]
+        skipped += len(cells) - len(missing)
+        _log(f"round {round_ + 1}: {len(cells)} cells, {len(cells) - len(missing)} done, {len(missing)} to run"
+             + (f" on {backend.describe()}" if missing and not dry_run else ""))
+        if dry_run:
+            for cell in missing:
+                _log(f"  would run {cell.key}: {cell.label()}")
+        elif missing:
+            finished = 0
+
+            def on_done(cell: Cell, result: dict[str, Any] | None, error: BaseException | None) -> None:
+                nonlocal ran, finished
+                finished += 1
+                if error is not None:
+                    failed[cell.key] = f"{type(error).__name__}: {error}"
+                    _log(f"FAILED {cell.key} {cell.label()}: {failed[cell.key]}")
+                    return
+                if not paths.result(cell.key).is_file():  # a remote worker without the shared file system
+                    write_json_atomic(paths.result(cell.key), result)
+                results[cell.key] = result
+                ran += 1
+                sr = result["eval"]["success_rate"]
+                _log(f"done {cell.key} {cell.label()} ({finished}/{len(missing)} this round): SR {100 * sr:.1f} %, "
+                     f"{result['timing']['total_s']:.0f} s")
+                for state in states:  # manifests stay current, so a report can be drawn mid-study
+                    write_manifest(paths, state, scale, command, results, backend.describe())
+
+            backend.run(missing, ctx, on_done)
+        round_ += 1
+    manifests = {} if dry_run else {s.study.name: write_manifest(paths, s, scale, command, results,
+                                                                 backend.describe()) for s in states}
+    for state in states:
+        if state.blocked:
+            _log(f"{state.study.name}: blocked: {state.blocked}")
+    return {"studies": manifests, "ran": ran, "skipped": skipped, "failed": failed}
+
+
+__all__ = ["PAPER_ORDER", "STUDIES", "STUDY_NAMES", "Entry", "Study", "bc_cell", "best_history", "dataset",
+           "group_results", "resolve_studies", "run_studies", "summarize"]

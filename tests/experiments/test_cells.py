@@ -1,0 +1,102 @@
+"""Cell keys: stable, config-only, and shared by the studies that ask for the same config."""
+
+import dataclasses
+import json
+
+import pytest
+
+from connector_bc.experiments.cells import BCCell, CellTrainConfig, DatasetSpec, cell_from_config, stable_hash
+from connector_bc.experiments.scales import SCALES, get_scale
+from connector_bc.experiments.studies import STUDIES, bc_cell, car_door_108, car_door_300, stride_baseline
+
+CPU = SCALES["cpu"]
+
+
+def stage_cells(name, scale=CPU, stage=0, state=None):
+    return [e.cell for e in STUDIES[name].stages[stage](scale, state or {})]
+
+
+def test_key_is_stable_and_depends_only_on_the_config():
+    cell = bc_cell(CPU, car_door_108(CPU), 0, history=5, horizon=1)
+    # a golden value: changing it silently would orphan every committed cell result
+    assert cell.key == stable_hash(cell.config()) == "e9e1276d8ce04b56"
+    assert bc_cell(CPU, car_door_108(CPU), 0, history=5, horizon=1).key == cell.key
+    assert dataclasses.replace(cell, latency_steps=3).key == cell.key  # a measurement budget, not config
+    assert dataclasses.replace(cell, seed=1).key != cell.key
+    assert dataclasses.replace(cell, trials=10).key != cell.key
+    assert len({c.key for c in stage_cells("sensor")}) == len(stage_cells("sensor"))
+
+
+def test_defaults_are_resolved_so_explicit_and_implicit_configs_share_a_key():
+    data = car_door_108(CPU)
+    implicit = bc_cell(CPU, data, 0)
+    explicit = bc_cell(CPU, data, 0, vision="small_cnn", readout="spatial_softmax", sensor="feedforward",
+                       head="feedforward", history=10, horizon=10)
+    assert implicit.key == explicit.key
+    full = car_door_300(CPU)
+    assert bc_cell(CPU, full, 0, max_demos=300).key == bc_cell(CPU, full, 0).key  # m = all demos
+
+
+def test_cells_are_shared_across_studies():
+    sensor = {c.key for c in stage_cells("sensor")}
+    heads = {c.key for c in stage_cells("heads")}
+    shared = sensor & heads
+    assert len(shared) == len(CPU.seeds)  # the feedforward/feedforward row of Tables II and III
+    # the h sweep at k = 10 includes the same k = h = 10 cells
+    k_sweep = STUDIES["history-horizon"].stages[0](CPU, {})
+    from connector_bc.experiments.studies import Entry
+
+    fake = {e.cell.key: {"eval": {"success_rate": e.cell.history / 10, "successes": 0, "trials": 30, "episodes": []},
+                         "seed": e.cell.seed} for e in k_sweep}
+    h_sweep = STUDIES["history-horizon"].stages[1](CPU, {"entries": [k_sweep], "results": fake, "derived": {}})
+    assert shared <= {e.cell.key for e in h_sweep}
+    assert all(isinstance(e, Entry) for e in h_sweep)
+
+
+def test_the_tiny_scale_and_the_datasets():
+    tiny = get_scale("tiny")
+    cells = stage_cells("sensor", tiny)
+    assert {c.data.connector for c in cells} == {"D"} and {c.epochs for c in cells} == {1}
+    assert {c.trials for c in cells} == {2} and {c.seed for c in cells} == {0}
+    # one dataset per spec: the 108-demo studies share theirs, the demos study has its own
+    assert {c.data for c in stage_cells("sensor") + stage_cells("heads") + stage_cells("history-horizon")} == \
+        {car_door_108(CPU)}
+    assert car_door_108(CPU).name != car_door_300(CPU).name
+    assert car_door_108(CPU).collect_argv("X")[:6] == ["collect", "--connector", "car_door", "--setup", "car_door",
+                                                       "--grid"]
+    with pytest.raises(ValueError, match="known: paper, cpu, tiny"):
+        get_scale("huge")
+
+
+def test_cpu_backbones_and_paper_backbones():
+    cpu = stage_cells("backbones")
+    assert {(c.vision, c.readout, c.data.image_size) for c in cpu} == {
+        ("small_cnn", "spatial_softmax", 96), ("small_cnn", "flatten", 96), ("small_cnn", "gap", 96),
+        ("resnet18", None, 64)}
+    assert {(c.history, c.horizon) for c in cpu} == {(5, 1)}
+    paper = stage_cells("backbones", SCALES["paper"])
+    assert len(paper) == 25 * 3 and {c.data.image_size for c in paper} == {224}
+    assert {c.pretrained for c in paper} == {"DEFAULT"}
+    assert SCALES["paper"].with_overrides(random_init=True).pretrained is None
+
+
+def test_config_round_trip_and_train_config_overrides(tmp_path):
+    cell = bc_cell(CPU, car_door_108(CPU, 64), 2, vision="small_cnn", readout="gap")
+    again = cell_from_config(json.loads(json.dumps(cell.config())))
+    assert again.key == cell.key
+    base = stride_baseline(car_door_300(CPU), 30)
+    assert cell_from_config(base.config()).key == base.key
+    from connector_bc.experiments.cells import CellContext, Paths
+
+    cfg = cell.train_config(tmp_path / "d.zarr", tmp_path / "run", CellContext(Paths(tmp_path)))
+    assert isinstance(cfg, CellTrainConfig) and cfg.trials == 0 and cfg.resume and not cfg.progress
+    policy = cfg.policy_config()
+    assert (policy.vision.readout, policy.image_size, policy.history, policy.horizon) == ("gap", 64, 10, 10)
+
+
+def test_baseline_uses_the_tuned_stride_when_one_ships():
+    tuned = stride_baseline(DatasetSpec("A", "positioning", "3,10,10", 30, 30, 96), 30)
+    assert tuned.policy == "stride-tuned" and tuned.tuned_sha
+    untuned = stride_baseline(car_door_300(CPU), 30)  # no car_door-setup tunings ship
+    assert untuned.policy == "stride" and untuned.tuned_sha is None
+    assert BCCell.kind != type(tuned).kind

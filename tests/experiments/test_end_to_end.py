@@ -1,0 +1,48 @@
+"""Real cells at the tiny scale: collect, train, evaluate in worker processes (local pool and Ray)."""
+
+import json
+
+import pytest
+
+from connector_bc.cli import main
+from connector_bc.experiments.cells import Paths, load_results
+from connector_bc.experiments.scales import SCALES
+from connector_bc.experiments.studies import run_studies
+
+
+@pytest.mark.slow
+def test_tiny_local_study_of_two_cells_then_a_rerun_that_runs_none(tmp_path, capsys):
+    out = tmp_path / "study"
+    argv = ["study", "sensor", "--scale", "tiny", "--out", str(out), "--work", str(tmp_path / "work")]
+    assert main(argv) == 0
+    results = load_results(out)
+    assert len(results) == 2  # feedforward and lstm, one seed
+    for r in results.values():
+        assert r["eval"]["trials"] == 2 and 0 <= r["eval"]["success_rate"] <= 1
+        assert r["n_params"] > 0 and r["train"]["min_val_mse"] > 0 and r["latency_ms"]["max"] > 0
+        assert r["eval"]["poses"] == "dataset test poses" and r["timing"]["train_s"] > 0
+        assert (tmp_path / "work" / "runs" / r["key"] / "best" / "model.safetensors").is_file()
+    datasets = list((tmp_path / "work" / "datasets").glob("*.zarr"))
+    assert len(datasets) == 1 and not list((tmp_path / "work" / "datasets").glob("*.partial.zarr"))
+    assert (out / "report" / "sensor.md").is_file() and (out / "report" / "index.html").is_file()
+    assert not (out / "runs").exists()  # --work keeps OUT small
+    capsys.readouterr()
+    assert main(argv) == 0
+    assert "0 cells run, 2 reused" in capsys.readouterr().out
+
+
+@pytest.mark.slow
+def test_two_cell_study_on_a_local_ray_instance(tmp_path):
+    ray = pytest.importorskip("ray")
+    from connector_bc.experiments.backends import RayBackend
+
+    backend = RayBackend(cpus_per_cell=1, init_kwargs={"num_cpus": 2, "include_dashboard": False,
+                                                       "log_to_driver": False})
+    try:
+        summary = run_studies("sensor", SCALES["tiny"], Paths(tmp_path), backend)
+    finally:
+        ray.shutdown()
+    assert summary["ran"] == 2 and not summary["failed"]
+    manifest = json.loads((tmp_path / "studies" / "sensor.json").read_text())
+    assert manifest["complete"] and manifest["backend"].startswith("ray")
+    assert {r["config"]["sensor"] for r in load_results(tmp_path).values()} == {"feedforward", "lstm"}

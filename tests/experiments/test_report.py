@@ -1,0 +1,101 @@
+"""The report from synthetic cell results: paper columns, CSV, PNG + PDF, the HTML claim lines."""
+
+import csv
+import math
+
+import pytest
+
+from connector_bc.cli import main
+from connector_bc.experiments.cells import Paths
+from connector_bc.experiments.report import paper_values, spearman, write_report
+from connector_bc.experiments.scales import SCALES
+from connector_bc.experiments.studies import run_studies
+
+
+def paper_like(cell):
+    """Success rates shaped like the paper's findings, MSE anti-aligned with success for one pair."""
+    if cell.kind == "baseline":
+        return 0.5, None
+    sr = 0.9
+    if cell.horizon == 1 and cell.history < 10 and cell.max_demos is None:
+        sr = {1: 0.3, 3: 0.6, 5: 0.8, 7: 0.8}.get(cell.history, sr)
+    if cell.sensor != "feedforward":
+        sr = 0.7
+    if cell.head != "feedforward":
+        sr = 0.6
+    if cell.max_demos is not None:
+        sr = min(0.9, 0.2 + cell.max_demos / 150)
+    mse = 0.02 if cell.sensor == "lstm" else 0.03 + 0.01 * (1 - sr)
+    return sr + 0.03 * (cell.seed - 1), mse
+
+
+@pytest.fixture(scope="module")
+def study_dir(tmp_path_factory):
+    from conftest import FakeBackend
+
+    out = tmp_path_factory.mktemp("study")
+    summary = run_studies("paper", SCALES["cpu"], Paths(out), FakeBackend(paper_like), command="connector-bc study paper")
+    assert not summary["failed"]
+    return out
+
+
+def test_every_study_gets_markdown_csv_and_figures(study_dir):
+    written = write_report(study_dir)
+    report = written["dir"]
+    assert written["studies"] == ["backbones", "history-horizon", "sensor", "heads", "demos", "connectors",
+                                  "mse-vs-success"]
+    for name in written["studies"]:
+        assert (report / f"{name}.md").is_file() and (report / f"{name}.csv").is_file()
+    for name in ("history-horizon", "demos", "mse-vs-success"):
+        for ext in ("png", "pdf"):
+            assert (report / f"{name}.{ext}").stat().st_size > 1000, (name, ext)
+    sensor = (report / "sensor.md").read_text()
+    assert "| Model | μ_SR | σ_SR | MSE | n_θ | seeds | paper μ_SR |" in sensor
+    assert "| LSTM | 70.0 |" in sensor and "| 80.0 | 5.43 | 0.0333 | 14,955,100 |" in sensor
+    assert "scale `cpu`" in sensor and "reductions from the paper's protocol" in sensor and "96 x 96 px" in sensor
+    assert "Command: `connector-bc study paper`" in sensor
+    rows = list(csv.DictReader(open(report / "history-horizon.csv")))
+    assert [int(r["x"]) for r in rows] == [1, 3, 5, 7, 10]
+    assert float(rows[0]["mu_sr_k"]) == pytest.approx(30.0) and float(rows[0]["paper_mu_sr_k"]) == 30.0
+    table4 = (report / "connectors.md").read_text()
+    assert "A (twin) | A (paper)" in table4 and "6.40 (128)" in table4 and "7.50 (150)" in table4
+    demos = (report / "demos.md").read_text()
+    assert "stride (baseline)" in demos and "76.7" in demos
+
+
+def test_html_has_every_table_figure_and_claim(study_dir):
+    written = write_report(study_dir)
+    page = written["index"].read_text()
+    assert page.count("<table>") == 7
+    for img in ("history-horizon.png", "demos.png", "mse-vs-success.png"):
+        assert f"src='{img}'" in page
+    paper = paper_values()
+    verdicts = {c.id: c.verdict for c in written["claims"]}
+    assert set(verdicts) == set(paper["claims"])
+    for source, words in paper["claims"].values():
+        assert words.replace("'", "&#x27;") in page
+    assert verdicts["history_helps"] == "holds"
+    assert verdicts["horizon_flat"] == "holds"
+    assert verdicts["sensor_feedforward_best"] == "holds"
+    assert verdicts["head_feedforward_best"] == "holds"
+    assert verdicts["demos_more_is_better"] == "holds"
+    assert verdicts["demos_beat_stride"] == "holds"
+    assert verdicts["mse_not_success"] == "holds"  # LSTM: lowest MSE, not the best success
+    assert verdicts["cnn_beats_transformer"] == "not enough cells"  # no transformer at cpu scale
+    assert verdicts["bc_slower_than_demos"] == "holds"  # 150 vs 130 steps
+
+
+def test_report_command_and_a_partial_study(tmp_path, fake_backend, capsys):
+    out = tmp_path / "s"
+    run_studies("heads", SCALES["cpu"], Paths(out), fake_backend(fail=lambda c: c.seed == 2))
+    assert main(["study", "report", str(out)]) == 0
+    text = (out / "report" / "heads.md").read_text()
+    assert "(incomplete)" in text and "| 2/3 |" in text
+    assert "report:" in capsys.readouterr().out
+    assert main(["study", "report", str(tmp_path / "empty")]) == 2
+
+
+def test_spearman():
+    assert spearman([1, 2, 3, 4], [10, 20, 30, 40]) == pytest.approx(1.0)
+    assert spearman([1, 2, 3, 4], [4, 3, 2, 1]) == pytest.approx(-1.0)
+    assert math.isnan(spearman([1, 2], [1, 2])) and math.isnan(spearman([1, 2, 3], [5, 5, 5]))

@@ -1,0 +1,96 @@
+"""The runner: missing cells only, resume after failures, the two-stage history-horizon study."""
+
+import json
+
+import pytest
+
+from connector_bc.experiments.cells import Paths
+from connector_bc.experiments.scales import SCALES
+from connector_bc.experiments.studies import best_history, resolve_studies, run_studies
+
+CPU = SCALES["cpu"]
+
+
+def test_a_rerun_runs_only_the_missing_cells(tmp_path, fake_backend):
+    paths = Paths(tmp_path)
+    first = fake_backend()
+    summary = run_studies("sensor", CPU, paths, first)
+    assert summary["ran"] == len(first.ran) == 12 and summary["skipped"] == 0
+    assert len(list((tmp_path / "cells").glob("*.json"))) == 12
+    again = fake_backend()
+    summary = run_studies("sensor", CPU, paths, again)
+    assert again.ran == [] and summary["skipped"] == 12
+    # heads reuses the 3 feedforward/feedforward cells the sensor study ran
+    heads = fake_backend()
+    run_studies("heads", CPU, paths, heads)
+    assert len(heads.ran) == 9 - 3
+    manifest = json.loads((tmp_path / "studies" / "heads.json").read_text())
+    assert manifest["complete"] and manifest["cells_done"] == manifest["cells_total"] == 9
+
+
+def test_failed_cells_are_reported_and_retried(tmp_path, fake_backend):
+    paths = Paths(tmp_path)
+    flaky = fake_backend(fail=lambda cell: cell.seed == 1)
+    summary = run_studies("heads", CPU, paths, flaky)
+    assert len(summary["failed"]) == 3 and len(flaky.ran) == 6
+    assert not json.loads((tmp_path / "studies" / "heads.json").read_text())["complete"]
+    retry = fake_backend()
+    run_studies("heads", CPU, paths, retry)
+    assert sorted(c.seed for c in retry.ran) == [1, 1, 1]
+
+
+def _peak_at(k_best):
+    def score(cell):
+        if cell.horizon == 1:  # the k sweep (and the h = 1 cell of the h sweep, shared)
+            return (0.9 if cell.history == k_best else 0.3), 0.03
+        return 0.8, 0.03
+    return score
+
+
+@pytest.mark.parametrize("k_best", [3, 7])
+def test_history_horizon_second_stage_runs_at_the_best_k(tmp_path, fake_backend, k_best):
+    backend = fake_backend(_peak_at(k_best))
+    run_studies("history-horizon", CPU, Paths(tmp_path), backend)
+    manifest = json.loads((tmp_path / "studies" / "history-horizon.json").read_text())
+    assert manifest["derived"]["best_k"] == k_best and manifest["complete"]
+    stage2 = [e for e in manifest["entries"] if e["stage"] == 1]
+    assert {e["role"]["k"] for e in stage2} == {k_best} and len(stage2) == 15
+    # the (best k, h = 1) cells of stage 2 are the stage-1 cells: 15 + 12 distinct cells
+    assert len(backend.ran) == 27
+
+
+def test_best_k_ties_go_to_the_longer_history(tmp_path, fake_backend):
+    backend = fake_backend(lambda cell: (0.9 if cell.history in (5, 10) else 0.2, 0.03))
+    run_studies("history-horizon", CPU, Paths(tmp_path), backend)
+    assert json.loads((tmp_path / "studies" / "history-horizon.json").read_text())["derived"]["best_k"] == 10
+    assert best_history([], {}, (0,)) is None
+
+
+def test_an_incomplete_k_sweep_blocks_the_second_stage(tmp_path, fake_backend):
+    backend = fake_backend(fail=lambda cell: cell.history == 3 and cell.seed == 0)
+    summary = run_studies("history-horizon", CPU, Paths(tmp_path), backend)
+    manifest = json.loads((tmp_path / "studies" / "history-horizon.json").read_text())
+    assert manifest["blocked"] and not manifest["complete"] and len(summary["failed"]) == 1
+    assert all(e["stage"] == 0 for e in manifest["entries"])
+
+
+def test_dry_run_runs_and_writes_nothing(tmp_path, fake_backend):
+    backend = fake_backend()
+    run_studies("paper", CPU, Paths(tmp_path), backend, dry_run=True)
+    assert backend.ran == [] and not (tmp_path / "cells").exists() and not (tmp_path / "studies").exists()
+
+
+def test_paper_is_every_study_and_unknown_names_list_the_known():
+    assert [s.name for s in resolve_studies("paper")] == ["backbones", "history-horizon", "sensor", "heads", "demos",
+                                                         "connectors", "mse-vs-success"]
+    with pytest.raises(ValueError, match="known: backbones"):
+        resolve_studies("nope")
+
+
+def test_cell_counts_of_the_must_show_studies_at_cpu_scale(tmp_path, fake_backend):
+    counts = {}
+    for name in ("history-horizon", "sensor", "heads", "demos"):
+        backend = fake_backend()
+        run_studies(name, CPU, Paths(tmp_path / name), backend)
+        counts[name] = len(backend.ran)
+    assert counts == {"history-horizon": 27, "sensor": 12, "heads": 9, "demos": 22}
