@@ -94,3 +94,13 @@ def test_cell_counts_of_the_must_show_studies_at_cpu_scale(tmp_path, fake_backen
         run_studies(name, CPU, Paths(tmp_path / name), backend)
         counts[name] = len(backend.ran)
     assert counts == {"history-horizon": 27, "sensor": 12, "heads": 9, "demos": 22}
+
+
+def test_several_studies_in_one_command_share_rounds(tmp_path, fake_backend):
+    assert [s.name for s in resolve_studies("sensor,heads,sensor")] == ["sensor", "heads"]
+    backend = fake_backend()
+    run_studies("sensor,heads", CPU, Paths(tmp_path), backend)
+    assert len(backend.ran) == 12 + 9 - 3
+    from connector_bc.cli import main
+
+    assert main(["study", "sensor,nope", "--out", str(tmp_path)]) == 2

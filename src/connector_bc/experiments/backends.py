@@ -22,8 +22,10 @@ datasets are then collected once per node.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import os
+import signal
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
@@ -40,6 +42,10 @@ class Backend(Protocol):
     def run(self, cells: Sequence[Cell], ctx: CellContext, on_done: OnDone) -> None: ...
 
     def describe(self) -> str: ...
+
+
+class StudyTerminated(KeyboardInterrupt):
+    """The driver got SIGTERM (raised by the command's handler)."""
 
 
 def _limit_threads(threads: int) -> None:
@@ -90,8 +96,15 @@ class LocalBackend:
                 for future in as_completed(futures):
                     error = future.exception()
                     on_done(futures[future], None if error else future.result(), error)
-            except KeyboardInterrupt:
-                pool.shutdown(wait=False, cancel_futures=True)
+            except KeyboardInterrupt as exc:
+                # Ctrl-C reaches the workers through the process group; a SIGTERM of the driver
+                # (StudyTerminated) does not: forward SIGINT once, so a training saves its resumable
+                # state (runs/<key>/last) and a collection stops after its episode.
+                if isinstance(exc, StudyTerminated):
+                    for process in list(getattr(pool, "_processes", {}).values()):
+                        with contextlib.suppress(OSError):
+                            os.kill(process.pid, signal.SIGINT)
+                pool.shutdown(wait=True, cancel_futures=True)
                 raise
 
 
@@ -148,4 +161,4 @@ class RayBackend:
 
 BACKENDS: dict[str, type] = {"local": LocalBackend, "ray": RayBackend}
 
-__all__ = ["BACKENDS", "Backend", "LocalBackend", "RayBackend", "default_workers"]
+__all__ = ["BACKENDS", "Backend", "LocalBackend", "RayBackend", "StudyTerminated", "default_workers"]

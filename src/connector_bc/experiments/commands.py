@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import shlex
+import signal
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -10,7 +11,7 @@ from typing import Literal
 
 import tyro
 
-_USAGE = """usage: {prog} NAME --out DIR [--scale cpu|paper|tiny] [--seeds 0,1,2] [--trials 30]
+_USAGE = """usage: {prog} NAME[,NAME...] --out DIR [--scale cpu|paper|tiny] [--seeds 0,1,2] [--trials 30]
                  [--backend local|ray] [--address HOST:PORT] [--workers N] [--threads T] [--dry-run]
        {prog} report DIR
 
@@ -99,7 +100,7 @@ def run(argv: list[str], prog: str, name: str) -> int:
     from connector_bc.experiments.cells import Paths
     from connector_bc.experiments.report import write_report
     from connector_bc.experiments.scales import get_scale
-    from connector_bc.experiments.studies import PAPER_ORDER, resolve_studies, run_studies
+    from connector_bc.experiments.studies import resolve_studies, run_studies
 
     args = tyro.cli(StudyArgs, args=argv, prog=prog)
     try:
@@ -116,14 +117,30 @@ def run(argv: list[str], prog: str, name: str) -> int:
     else:
         backend = LocalBackend(workers=args.workers or default_workers(), threads=args.threads)
     command = shlex.join(["connector-bc", "study", name, *argv])
-    summary = run_studies([s.name for s in studies], scale, Paths(args.out, args.work), backend,
-                          command=command, device=args.device, dry_run=args.dry_run)
+    names = [s.name for s in studies] + ["mse-vs-success"]
+
+    def render() -> None:  # after every cell: the report stays current while a long study runs
+        try:
+            write_report(args.out, names=names)
+        except Exception as exc:  # noqa: BLE001 - a report bug must not stop the cells
+            print(f"{prog}: report failed ({type(exc).__name__}: {exc}); the cells are safe", file=sys.stderr)
+
+    previous = signal.signal(signal.SIGTERM, _terminate)
+    try:
+        summary = run_studies([s.name for s in studies], scale, Paths(args.out, args.work), backend,
+                              command=command, device=args.device, dry_run=args.dry_run,
+                              after_cell=render if args.report else None)
+    except KeyboardInterrupt:
+        print(f"{prog}: stopped; finished cells are kept and training runs resume. Continue with: {command}",
+              file=sys.stderr)
+        return 130
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     if args.dry_run:
         return 0
     print(f"{summary['ran']} cells run, {summary['skipped']} reused, {len(summary['failed'])} failed")
     if args.report:
-        names = [s.name for s in studies] if name != "paper" else list(PAPER_ORDER)
-        written = write_report(args.out, names=names + ["mse-vs-success"])
+        written = write_report(args.out, names=names)
         for claim in written["claims"]:
             print(f"[{claim.verdict}] {claim.id}: {claim.detail}")
         print(f"report: {written['index']}")
@@ -136,6 +153,12 @@ def run(argv: list[str], prog: str, name: str) -> int:
     return 0
 
 
+def _terminate(signum, frame) -> None:
+    from connector_bc.experiments.backends import StudyTerminated
+
+    raise StudyTerminated
+
+
 def study(argv: list[str], prog: str) -> int:
     """Dispatch ``study NAME ...`` and ``study report DIR``."""
     from connector_bc.experiments.studies import STUDY_NAMES
@@ -146,7 +169,9 @@ def study(argv: list[str], prog: str) -> int:
     name, rest = argv[0], argv[1:]
     if name == "report":
         return report(rest, prog=f"{prog} report")
-    if name not in STUDY_NAMES:
-        print(f"{prog}: unknown study {name!r}; known: {', '.join(STUDY_NAMES)} (or `report DIR`)", file=sys.stderr)
+    unknown = [n for n in name.split(",") if n.strip() and n.strip() not in STUDY_NAMES]
+    if unknown or not name.strip(","):
+        print(f"{prog}: unknown study {name!r}; known: {', '.join(STUDY_NAMES)}, several joined by commas "
+              "(or `report DIR`)", file=sys.stderr)
         return 2
     return run(rest, prog=f"{prog} {name}", name=name)

@@ -280,7 +280,8 @@ def _complete(points: Mapping[Any, Mapping[str, Any]]) -> dict[Any, Mapping[str,
 def _claim_history(paper, points) -> Claim:
     pts = _complete(points)
     if len(pts) < 3 or min(pts) != min(points) or max(pts) != max(points):
-        return _claim(paper, "history_helps", "not enough cells", f"{len(pts)}/{len(points)} k values done.")
+        return _claim(paper, "history_helps", "not enough cells",
+                      f"{len(pts)}/{len(points)} k values done (needs 3 or more, with the smallest and largest).")
     ks = sorted(pts)
     mu = [pts[k]["mu_sr"] for k in ks]
     rho = spearman(ks, mu)
@@ -407,7 +408,8 @@ def report_demos(manifest, results, paper, out: Path) -> StudyReport:
 def _claim_demos(paper, groups) -> Claim:
     pts = _complete(groups)
     if len(pts) < 3:
-        return _claim(paper, "demos_more_is_better", "not enough cells", f"{len(pts)}/{len(groups)} m values done.")
+        return _claim(paper, "demos_more_is_better", "not enough cells",
+                      f"{len(pts)}/{len(groups)} m values done (needs 3).")
     ms = sorted(pts)
     med = [pts[m]["median_sr"] for m in ms]
     rho = spearman(ms, med)
@@ -498,6 +500,10 @@ def _describe(config: Mapping[str, Any]) -> str:
     return " ".join(parts)
 
 
+def _dataset_label(data: Mapping[str, Any]) -> str:
+    return f"{data['connector']}/{data['setup']} {data['grid'].replace(',', 'x')} {data['image_size']}px N={data['val']}"
+
+
 def report_mse_vs_success(manifest, results, paper, out: Path) -> StudyReport:
     groups: dict[str, list[dict]] = {}
     for r in results.values():
@@ -507,42 +513,48 @@ def report_mse_vs_success(manifest, results, paper, out: Path) -> StudyReport:
     rows = []
     for rs in groups.values():
         s = summarize(rs)
-        rows.append({"config": _describe(rs[0]["config"]), "mse": s["mse"], "mu_sr": s["mu_sr"],
-                     "sigma_sr": s["sigma_sr"], "seeds": str(s["n"]), "setup": rs[0]["config"]["data"]["setup"]})
-    rows.sort(key=lambda r: r["mse"])
-    table = Table([Column("config", "config (vision sensor head k h connector [m])"), Column("mse", "MSE", _num(4)),
-                   Column("mu_sr", "μ_SR", _num(1)), Column("sigma_sr", "σ_SR", _num(2)), Column("seeds", "seeds")],
-                  rows)
+        rows.append({"config": _describe(rs[0]["config"]), "dataset": _dataset_label(rs[0]["config"]["data"]),
+                     "mse": s["mse"], "mu_sr": s["mu_sr"], "sigma_sr": s["sigma_sr"], "seeds": str(s["n"])})
+    rows.sort(key=lambda r: (r["dataset"], r["mse"]))
+    table = Table([Column("config", "config (vision sensor head k h connector [m])"), Column("dataset", "dataset"),
+                   Column("mse", "MSE", _num(4)), Column("mu_sr", "μ_SR", _num(1)), Column("sigma_sr", "σ_SR", _num(2)),
+                   Column("seeds", "seeds")], rows)
+    datasets = sorted({r["dataset"] for r in rows}, key=lambda d: -sum(r["dataset"] == d for r in rows))
 
     def draw(ax) -> None:
-        for setup, color in (("car_door", BLUE), ("positioning", GREEN)):
-            pts = [(r["mse"], r["mu_sr"]) for r in rows if r["setup"] == setup]
-            if pts:
-                ax.scatter(*zip(*pts, strict=True), color=color, s=22, label=f"{setup} setup")
+        import matplotlib
+
+        colors = [BLUE, GREEN, *matplotlib.colormaps["tab10"].colors]
+        for dataset, color in zip(datasets, colors, strict=False):
+            pts = [(r["mse"], r["mu_sr"]) for r in rows if r["dataset"] == dataset]
+            ax.scatter(*zip(*pts, strict=True), color=color, s=22, label=dataset)
         ax.set_xlabel("Lowest validation MSE across seeds")
         ax.set_ylabel(r"Mean success rate $\mu_{SR}$")
         ax.set_ylim(-3, 103)
-        ax.legend(loc="best", fontsize=8)
+        if datasets:
+            ax.legend(loc="best", fontsize=7)
 
-    png = _figure(out / "mse-vs-success", draw, (5.2, 3.6))
-    claims = [_claim_mse(paper, rows)]
-    notes = ["One point per config (cells grouped over seeds), every BC cell under this folder."]
+    png = _figure(out / "mse-vs-success", draw, (5.6, 3.8))
+    largest = [r for r in rows if datasets and r["dataset"] == datasets[0]]
+    claims = [_claim_mse(paper, largest)]
+    notes = ["One point per config (cells grouped over seeds), every BC cell under this folder. MSEs compare only "
+             "on the same validation set, so the claim is judged on the dataset with the most configs"
+             + (f" ({datasets[0]})." if datasets else ".")]
     return StudyReport("mse-vs-success", manifest["title"], manifest, table, png, notes, claims)
 
 
 def _claim_mse(paper, rows) -> Claim:
-    car = [r for r in rows if r["setup"] == "car_door"] or rows  # one task: MSEs of different tasks don't compare
-    if len(car) < 3:
-        return _claim(paper, "mse_not_success", "not enough cells", f"{len(car)} configs done (needs 3).")
-    lowest = min(car, key=lambda r: r["mse"])
-    best = max(car, key=lambda r: r["mu_sr"])
-    rho = spearman([r["mse"] for r in car], [r["mu_sr"] for r in car])
+    if len(rows) < 3:
+        return _claim(paper, "mse_not_success", "not enough cells", f"{len(rows)} configs on one dataset (needs 3).")
+    lowest = min(rows, key=lambda r: r["mse"])
+    best = max(rows, key=lambda r: r["mu_sr"])
+    rho = spearman([r["mse"] for r in rows], [r["mu_sr"] for r in rows])
     holds = best["mu_sr"] - lowest["mu_sr"] >= 10 or not (rho <= -0.7)
     return _claim(paper, "mse_not_success", "holds" if holds else "does not hold",
-                  f"over {len(car)} car-door configs the lowest MSE ({lowest['config']}, {lowest['mse']:.4f}) has "
-                  f"μ_SR {lowest['mu_sr']:.1f} % vs the best {best['mu_sr']:.1f} % ({best['config']}); Spearman "
-                  f"ρ(MSE, μ_SR) = {rho:.2f} (holds unless the lowest MSE is within 10 points of the best and "
-                  f"ρ <= -0.7).")
+                  f"over {len(rows)} configs on {rows[0]['dataset']} the lowest MSE ({lowest['config']}, "
+                  f"{lowest['mse']:.4f}) has μ_SR {lowest['mu_sr']:.1f} % vs the best {best['mu_sr']:.1f} % "
+                  f"({best['config']}); Spearman ρ(MSE, μ_SR) = {rho:.2f} (holds unless the lowest MSE is within 10 "
+                  f"points of the best and ρ <= -0.7).")
 
 
 RENDERERS: dict[str, Callable[..., StudyReport]] = {

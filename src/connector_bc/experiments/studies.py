@@ -255,12 +255,19 @@ STUDY_NAMES: tuple[str, ...] = (*PAPER_ORDER, "paper")
 
 
 def resolve_studies(name: str) -> list[Study]:
-    if name == "paper":
-        return [STUDIES[n] for n in PAPER_ORDER]
-    try:
-        return [STUDIES[name]]
-    except KeyError:
-        raise ValueError(f"unknown study {name!r}; known: {', '.join(STUDY_NAMES)}") from None
+    """``paper``, one study name, or several joined by commas (run together, round by round)."""
+    out: list[Study] = []
+    for part in (p.strip() for p in name.split(",") if p.strip()):
+        if part == "paper":
+            found = [STUDIES[n] for n in PAPER_ORDER]
+        elif part in STUDIES:
+            found = [STUDIES[part]]
+        else:
+            raise ValueError(f"unknown study {part!r}; known: {', '.join(STUDY_NAMES)}")
+        out += [s for s in found if s not in out]
+    if not out:
+        raise ValueError(f"no study named; known: {', '.join(STUDY_NAMES)}")
+    return out
 
 
 # --- the runner ------------------------------------------------------------------------------------
@@ -316,14 +323,17 @@ def write_manifest(paths: Paths, state: StudyState, scale: Scale, command: str, 
 
 
 def run_studies(names: Sequence[str] | str, scale: Scale, paths: Paths, backend: Any, *, command: str = "",
-                device: str = "auto", dry_run: bool = False) -> dict[str, Any]:
+                device: str = "auto", dry_run: bool = False,
+                after_cell: Callable[[], None] | None = None) -> dict[str, Any]:
     """Run the studies' missing cells round by round and write their manifests.
 
+    ``after_cell`` is called after each finished cell, once the manifests are updated (the command
+    re-renders the report there, so results can be committed as they complete).
     Returns ``{"studies": {name: manifest path}, "ran": n, "skipped": n, "failed": {key: error}}``.
     A failed cell is logged and left missing (a re-run retries it); a stage that needs it is
     blocked and reported.
     """
-    studies = [s for n in ([names] if isinstance(names, str) else names) for s in resolve_studies(n)]
+    studies = resolve_studies(names if isinstance(names, str) else ",".join(names))
     states = [StudyState(s) for s in studies]
     results: dict[str, Any] = {}
     failed: dict[str, str] = {}
@@ -362,6 +372,8 @@ def run_studies(names: Sequence[str] | str, scale: Scale, paths: Paths, backend:
                      f"{result['timing']['total_s']:.0f} s")
                 for state in states:  # manifests stay current, so a report can be drawn mid-study
                     write_manifest(paths, state, scale, command, results, backend.describe())
+                if after_cell is not None:
+                    after_cell()
 
             backend.run(missing, ctx, on_done)
         round_ += 1
