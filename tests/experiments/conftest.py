@@ -55,6 +55,6 @@ class FakeBackend:
             on_done(cell, result, None)
 
 
-@pytest.fixture
+@pytest.fixture(scope="session")
 def fake_backend():
     return FakeBackend

@@ -30,11 +30,9 @@ def paper_like(cell):
 
 
 @pytest.fixture(scope="module")
-def study_dir(tmp_path_factory):
-    from conftest import FakeBackend
-
+def study_dir(tmp_path_factory, fake_backend):
     out = tmp_path_factory.mktemp("study")
-    summary = run_studies("paper", SCALES["cpu"], Paths(out), FakeBackend(paper_like), command="connector-bc study paper")
+    summary = run_studies("paper", SCALES["cpu"], Paths(out), fake_backend(paper_like), command="connector-bc study paper")
     assert not summary["failed"]
     return out
 

@@ -3,26 +3,42 @@
 from __future__ import annotations
 
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class NormStats:
-    """z-norm statistics: per-dimension for the wrench, one scalar for the (grayscale) image."""
+    """z-norm statistics from the training split, in raw units: per-dimension for the wrench
+    (Fx, Fy, Fz N; Tx, Ty, Tz N·m), one scalar for the grayscale image (0..255). The sampler
+    normalises with them and the policy checkpoint stores them. The defaults are the identity for
+    the wrench and 127.5 / 127.5 for the image."""
 
-    wrench_mean: np.ndarray  # (6,)
-    wrench_std: np.ndarray  # (6,), floored at std_floor
-    image_mean: float  # pixel units, 0..255
-    image_std: float
+    wrench_mean: np.ndarray = field(default_factory=lambda: np.zeros(6))  # (6,)
+    wrench_std: np.ndarray = field(default_factory=lambda: np.ones(6))  # (6,), floored at std_floor
+    image_mean: float = 127.5
+    image_std: float = 127.5
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "wrench_mean", np.asarray(self.wrench_mean, np.float32).reshape(6))
-        object.__setattr__(self, "wrench_std", np.asarray(self.wrench_std, np.float32).reshape(6))
+        for name in ("wrench_mean", "wrench_std"):
+            value = np.asarray(getattr(self, name), np.float32)
+            if value.size != 6:
+                raise ValueError(f"NormStats.{name} must have 6 entries, got {value.size}")
+            object.__setattr__(self, name, value.reshape(6))
+        object.__setattr__(self, "image_mean", float(self.image_mean))
+        object.__setattr__(self, "image_std", float(self.image_std))
+        values = np.concatenate([self.wrench_mean, self.wrench_std, [self.image_mean, self.image_std]])
+        if not np.all(np.isfinite(values)):
+            raise ValueError("NormStats: normalisation statistics must be finite")
         if np.any(self.wrench_std <= 0) or not self.image_std > 0:
-            raise ValueError("normalisation std must be > 0")
+            raise ValueError("NormStats: standard deviations must be > 0 (floor constant dimensions)")
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, NormStats) and self.to_dict() == other.to_dict()
+
+    __hash__ = None  # mutable arrays inside: not hashable
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -34,7 +50,15 @@ class NormStats:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> NormStats:
-        return cls(d["wrench_mean"], d["wrench_std"], float(d["image_mean"]), float(d["image_std"]))
+        unknown = set(d) - {"wrench_mean", "wrench_std", "image_mean", "image_std"}
+        if unknown:
+            raise ValueError(f"NormStats: unknown fields {sorted(unknown)}")
+        return cls(**d)
+
+    @classmethod
+    def from_data(cls, wrench: np.ndarray, images: np.ndarray, std_floor: float = 1e-8) -> NormStats:
+        """Statistics of one array of wrenches (T, 6) and uint8 images (T, H, W)."""
+        return compute_stats([wrench], [images], std_floor)
 
     def normalize_wrench(self, w: np.ndarray) -> np.ndarray:
         return (w - self.wrench_mean) / self.wrench_std

@@ -52,9 +52,9 @@ class StudyArgs:
     random_init: bool = False
     """paper scale: random-init backbones instead of pretrained weights (printed as a reduction)."""
     dry_run: bool = False
-    """List the cells of the first stage that would run, and stop."""
+    """List the missing cells (of every stage that can be planned from the results so far); run nothing."""
     report: bool = True
-    """Render the report when the study ends."""
+    """Re-render OUT/report after every finished cell and at the end."""
 
 
 @dataclass

@@ -19,14 +19,13 @@ layout (docs/ARCHITECTURE.md; images normalised float32, or raw uint8 which it n
 
 from __future__ import annotations
 
-import math
-from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 import torch
 from torch import nn
 
+from connector_bc.data.normalization import NormStats
 from connector_bc.policy.model import ACTION_DIM, WRENCH_DIM, PolicyConfig, PolicyNetwork
 
 OBS_IMAGES = "observation.images"  # (B, k, H, W) float32, z-normalised
@@ -37,69 +36,26 @@ ACTION_MASK = "action.mask"  # (B, h) bool, True where the target is real
 ACTION_NAMES = ("fx", "fy", "fz", "tx", "ty", "tz")
 
 
-@dataclass
-class NormStats:
-    """z-normalisation statistics from the training set, in raw units."""
-
-    wrench_mean: tuple[float, ...] = (0.0,) * WRENCH_DIM
-    """Per-dimension mean of the wrench (Fx, Fy, Fz in N; Tx, Ty, Tz in N.m)."""
-    wrench_std: tuple[float, ...] = (1.0,) * WRENCH_DIM
-    """Per-dimension standard deviation of the wrench."""
-    image_mean: float = 127.5
-    """Scalar mean of the uint8 pixel values (0..255)."""
-    image_std: float = 127.5
-    """Scalar standard deviation of the uint8 pixel values."""
-
-    def __post_init__(self) -> None:
-        self.wrench_mean = tuple(float(v) for v in self.wrench_mean)
-        self.wrench_std = tuple(float(v) for v in self.wrench_std)
-        self.image_mean, self.image_std = float(self.image_mean), float(self.image_std)
-        if len(self.wrench_mean) != WRENCH_DIM or len(self.wrench_std) != WRENCH_DIM:
-            raise ValueError(f"wrench_mean and wrench_std must have {WRENCH_DIM} entries")
-        values = (*self.wrench_mean, *self.wrench_std, self.image_mean, self.image_std)
-        if not all(math.isfinite(v) for v in values):
-            raise ValueError("normalisation statistics must be finite")
-        if min(self.wrench_std) <= 0 or self.image_std <= 0:
-            raise ValueError("standard deviations must be > 0 (floor constant dimensions with a small epsilon)")
-
-    @classmethod
-    def from_data(cls, wrench: np.ndarray, images: np.ndarray, eps: float = 1e-8) -> NormStats:
-        """Statistics of ``wrench (T, 6)`` and ``images (T, H, W) uint8``; std floored at ``eps``."""
-        wrench = np.asarray(wrench, np.float64)
-        images = np.asarray(images)
-        return cls(
-            tuple(wrench.mean(0)),
-            tuple(np.maximum(wrench.std(0), eps)),
-            float(images.mean()),
-            float(max(images.std(), eps)),
-        )
-
-    def to_dict(self) -> dict:
-        return asdict(self)
-
-    @classmethod
-    def coerce(cls, stats: object) -> NormStats:
-        """A NormStats from itself, a mapping with the four fields, or any object with ``to_dict()``
-        returning one (e.g. ``connector_bc.data.normalization.NormStats``)."""
-        if isinstance(stats, cls):
-            return stats
-        data = stats.to_dict() if hasattr(stats, "to_dict") else stats
-        if not isinstance(data, dict):
-            raise TypeError(f"cannot make NormStats from {type(stats).__name__}")
-        return cls(**{k: (tuple(v) if isinstance(v, (list, tuple, np.ndarray)) else v) for k, v in data.items()})
+def as_norm_stats(stats: object) -> NormStats:
+    """NormStats from itself or from its ``to_dict()`` mapping (as stored in config.json)."""
+    if isinstance(stats, NormStats):
+        return stats
+    if isinstance(stats, dict):
+        return NormStats.from_dict(stats)
+    raise TypeError(f"cannot make NormStats from {type(stats).__name__}")
 
 
 class BCPolicy(nn.Module):
     """Config + normalisation statistics + :class:`PolicyNetwork`, with the history buffer."""
 
     def __init__(self, config: PolicyConfig, stats: object | None = None, network: PolicyNetwork | None = None) -> None:
-        """``stats``: see :meth:`NormStats.coerce`; None = identity wrench stats, image 127.5 / 127.5."""
+        """``stats``: a NormStats or its dict; None = identity wrench stats, image 127.5 / 127.5."""
         super().__init__()
         self.config = config
-        self.stats = NormStats() if stats is None else NormStats.coerce(stats)
+        self.stats = NormStats() if stats is None else as_norm_stats(stats)
         self.network = network if network is not None else PolicyNetwork(config)
-        self.register_buffer("wrench_mean", torch.tensor(self.stats.wrench_mean), persistent=False)
-        self.register_buffer("wrench_std", torch.tensor(self.stats.wrench_std), persistent=False)
+        self.register_buffer("wrench_mean", torch.as_tensor(self.stats.wrench_mean, dtype=torch.float32), persistent=False)
+        self.register_buffer("wrench_std", torch.as_tensor(self.stats.wrench_std, dtype=torch.float32), persistent=False)
         self._images: torch.Tensor | None = None  # (k, H, W) normalised history, oldest first
         self._wrench: torch.Tensor | None = None  # (k, 6)
         self.reset()
@@ -199,7 +155,7 @@ class BCPolicy(nn.Module):
 
         config, stats, network = load_network(directory)
         try:
-            norm = NormStats.coerce(stats)
+            norm = as_norm_stats(stats)
         except (TypeError, ValueError) as err:
             raise CheckpointError(f"{directory}: normalization statistics are invalid: {err}") from err
         return cls(config, norm, network).to(device)
