@@ -2,6 +2,7 @@
 
 import csv
 import math
+import re
 
 import pytest
 
@@ -58,7 +59,8 @@ def test_every_study_gets_markdown_csv_and_figures(study_dir):
     table4 = (report / "connectors.md").read_text()
     assert "A (twin) | A (paper)" in table4 and "6.40 (128)" in table4 and "7.50 (150)" in table4
     demos = (report / "demos.md").read_text()
-    assert "stride (baseline)" in demos and "76.7" in demos
+    # stride-tuned once a tuned car-door config ships, the default stride search before that
+    assert re.search(r"\| stride(-tuned)? \(baseline\) \|", demos) and "76.7" in demos
 
 
 def test_html_has_every_table_figure_and_claim(study_dir):

@@ -328,22 +328,23 @@ def _claim_best(paper, cid: str, summaries, margin: float) -> Claim:
     return _claim(paper, cid, verdict, f"feedforward μ_SR {ff:.1f} % vs best other ({rival}) {best_other:.1f} %{extra}.")
 
 
-def report_sensor(manifest, results, paper, out: Path) -> StudyReport:
-    rows, summaries = _row_study(manifest, results, paper["table_2"], list(paper["table_2"]["rows"]),
-                                 label_of=lambda n: paper["table_2"]["rows"].get(n, {}).get("label", n))
-    table = _component_table(paper["table_2"])
-    table.rows = rows
-    claims = [_claim_best(paper, "sensor_feedforward_best", summaries, 0.0)]
-    return StudyReport("sensor", manifest["title"], manifest, table, None, [], claims)
+def _report_component(name: str, table_key: str, claim_id: str, margin: float):
+    """Tables II and III: one row per sensor backbone / action head, and the "feedforward is best" claim."""
+
+    def report(manifest, results, paper, out: Path) -> StudyReport:
+        paper_table = paper[table_key]
+        rows, summaries = _row_study(manifest, results, paper_table, list(paper_table["rows"]),
+                                     label_of=lambda n: paper_table["rows"].get(n, {}).get("label", n))
+        table = _component_table(paper_table)
+        table.rows = rows
+        claims = [_claim_best(paper, claim_id, summaries, margin)]
+        return StudyReport(name, manifest["title"], manifest, table, None, [], claims)
+
+    return report
 
 
-def report_heads(manifest, results, paper, out: Path) -> StudyReport:
-    rows, summaries = _row_study(manifest, results, paper["table_3"], list(paper["table_3"]["rows"]),
-                                 label_of=lambda n: paper["table_3"]["rows"].get(n, {}).get("label", n))
-    table = _component_table(paper["table_3"])
-    table.rows = rows
-    claims = [_claim_best(paper, "head_feedforward_best", summaries, 10.0)]
-    return StudyReport("heads", manifest["title"], manifest, table, None, [], claims)
+report_sensor = _report_component("sensor", "table_2", "sensor_feedforward_best", 0.0)
+report_heads = _report_component("heads", "table_3", "head_feedforward_best", 10.0)
 
 
 def report_demos(manifest, results, paper, out: Path) -> StudyReport:
