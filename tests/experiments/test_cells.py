@@ -94,9 +94,12 @@ def test_config_round_trip_and_train_config_overrides(tmp_path):
     assert (policy.vision.readout, policy.image_size, policy.history, policy.horizon) == ("gap", 64, 10, 10)
 
 
-def test_baseline_uses_the_tuned_stride_when_one_ships():
+def test_baseline_uses_the_tuned_stride_when_one_ships(tmp_path, monkeypatch):
     tuned = stride_baseline(DatasetSpec("A", "positioning", "3,10,10", 30, 30, 96), 30)
     assert tuned.policy == "stride-tuned" and tuned.tuned_sha
-    untuned = stride_baseline(car_door_300(CPU), 30)  # no car_door-setup tunings ship
+    from connector_bc.baselines import tuning
+
+    monkeypatch.setattr(tuning, "tuned_path", lambda *names: tmp_path / "missing.json")
+    untuned = stride_baseline(car_door_300(CPU), 30)
     assert untuned.policy == "stride" and untuned.tuned_sha is None
     assert BCCell.kind != type(tuned).kind

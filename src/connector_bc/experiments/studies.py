@@ -112,7 +112,7 @@ def bc_cell(scale: Scale, data: DatasetSpec, seed: int, *, vision: str | None = 
 
 def stride_baseline(data: DatasetSpec, trials: int) -> BaselineCell:
     """The tuned stride search of (connector, setup) when a tuned config ships, else the default
-    stride search (the car_door-setup tunings were dropped: they knew the true socket pose)."""
+    stride search. The cell key holds the tuned file's hash, so a re-tuning makes a new cell."""
     from connector_bc.baselines.tuning import tuned_path
 
     path = tuned_path("stride", data.connector, data.setup)
