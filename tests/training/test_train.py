@@ -113,6 +113,19 @@ def test_bad_seed_list_names_the_flag():
         TrainConfig(data=None, out=None, seeds="0,a").seed_list()
 
 
+def test_evaluate_sets_the_torch_threads_and_refuses_zero():
+    import torch
+
+    before = torch.get_num_threads()
+    try:
+        assert main(["evaluate", "--policy", "blind", "--connector", "D", "--trials", "1", "--threads", "1"]) == 0
+        assert torch.get_num_threads() == 1
+    finally:
+        torch.set_num_threads(before)
+    with pytest.raises(SystemExit, match="--threads = 0"):
+        main(["evaluate", "--policy", "blind", "--trials", "1", "--threads", "0"])
+
+
 def test_collect_takes_the_image_size_from_a_preset(tmp_path):
     from connector_bc.data.store import DemoStore
 

@@ -31,6 +31,9 @@ class EvaluateArgs:
     """Write the full result (summary and every episode) here."""
     video_dir: Path | None = None
     """Write an MP4 of every failed trial and of one success here."""
+    threads: int = 1
+    """torch CPU threads for the policy. 1 by default: the simulator shares the cores, and torch's
+    default (one per core) measured ~3x slower per trial beside another job on 2 cores."""
 
 
 def evaluate(argv: list[str], prog: str) -> int:
@@ -42,6 +45,11 @@ def evaluate(argv: list[str], prog: str) -> int:
 
     if args.trials < 1:
         raise SystemExit(f"{prog}: --trials = {args.trials}: must be >= 1")
+    if args.threads < 1:
+        raise SystemExit(f"{prog}: --threads = {args.threads}: must be >= 1")
+    import torch
+
+    torch.set_num_threads(args.threads)
     from connector_bc.evaluation.controllers import is_run_path
 
     if is_run_path(args.policy):
