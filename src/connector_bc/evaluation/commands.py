@@ -32,8 +32,9 @@ class EvaluateArgs:
     video_dir: Path | None = None
     """Write an MP4 of every failed trial and of one success here."""
     threads: int = 1
-    """torch CPU threads for the policy. 1 by default: the simulator shares the cores, and torch's
-    default (one per core) measured ~3x slower per trial beside another job on 2 cores."""
+    """torch CPU threads for the policy. 1 by default: the simulator shares the cores, and beside
+    one training job on 2 cores, 100 trials took 9 min 15 s on torch's default (2 threads) and 34 s
+    on 1 thread."""
 
 
 def evaluate(argv: list[str], prog: str) -> int:
