@@ -99,3 +99,14 @@ def test_spearman():
     assert spearman([1, 2, 3, 4], [10, 20, 30, 40]) == pytest.approx(1.0)
     assert spearman([1, 2, 3, 4], [4, 3, 2, 1]) == pytest.approx(-1.0)
     assert math.isnan(spearman([1, 2], [1, 2])) and math.isnan(spearman([1, 2, 3], [5, 5, 5]))
+
+
+@pytest.mark.parametrize("ff, other, margin, verdict", [
+    (100.0, 100.0, 0.0, "tie"), (96.7, 80.0, 0.0, "holds"), (96.7, 90.0, 10.0, "partly"),
+    (80.0, 90.0, 0.0, "does not hold"), (100.0, 100.0, 10.0, "tie"),
+])  # fmt: skip
+def test_feedforward_best_claim_verdicts(ff, other, margin, verdict):
+    from connector_bc.experiments.report import _claim_best
+
+    summaries = {"feedforward": {"n": 3, "mu_sr": ff}, "lstm": {"n": 3, "mu_sr": other}, "rocket": {}}
+    assert _claim_best(paper_values(), "sensor_feedforward_best", summaries, margin).verdict == verdict

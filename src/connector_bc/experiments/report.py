@@ -87,7 +87,7 @@ class Claim:
     source: str
     paper: str
     verdict: str
-    """holds | does not hold | partly | not enough cells"""
+    """holds | does not hold | partly | tie | not enough cells"""
     detail: str
 
     def line(self) -> str:
@@ -318,10 +318,13 @@ def _claim_best(paper, cid: str, summaries, margin: float) -> Claim:
         return _claim(paper, cid, "not enough cells", f"{len(done)}/{len(summaries)} rows done.")
     ff = done["feedforward"]["mu_sr"]
     rival, best_other = max(((n, s["mu_sr"]) for n, s in done.items() if n != "feedforward"), key=lambda t: t[1])
-    if ff >= best_other + margin:
+    if ff == best_other:
+        # a tie (typically both at 100 %) does not rank them: the twin's task does not separate them
+        verdict = "tie"
+    elif ff >= best_other + margin:
         verdict = "holds"
-    elif ff >= best_other:
-        verdict = "partly" if margin else "holds"
+    elif ff > best_other:
+        verdict = "partly"
     else:
         verdict = "does not hold"
     extra = f" (the claim needs a {margin:.0f}-point lead)" if margin else ""
@@ -629,7 +632,7 @@ def write_report(out: Path, names: Sequence[str] | None = None, report_dir: Path
 _CSS = """body{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222}
 table{border-collapse:collapse;font-size:13px;margin:1em 0}td,th{border:1px solid #ccc;padding:3px 7px;text-align:right}
 td:first-child,th:first-child{text-align:left}th{background:#eef}.header{background:#fff6dd;padding:.5em 1em;
-font-size:13px}.holds{color:#176}.does-not-hold{color:#a22}.partly{color:#a60}img{max-width:100%}"""
+font-size:13px}.holds{color:#176}.does-not-hold{color:#a22}.partly{color:#a60}.tie{color:#666}img{max-width:100%}"""
 
 
 def _html(reports: Sequence[StudyReport], paper: Mapping[str, Any]) -> str:
