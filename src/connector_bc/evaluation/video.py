@@ -34,6 +34,9 @@ class EpisodeVideo:
             cv2.line(canvas, (0, mid), (w, mid), (200, 200, 200), 1)
             cv2.putText(canvas, f"{label} (+-{scale[row]:.2g})", (4, top + 14), cv2.FONT_HERSHEY_SIMPLEX, 0.4,
                         (0, 0, 0), 1, cv2.LINE_AA)
+            for i, (name, color) in enumerate(zip("xyz", _COLORS, strict=True)):  # the legend
+                cv2.putText(canvas, name, (w - 42 + 12 * i, top + 14), cv2.FONT_HERSHEY_SIMPLEX, 0.45, color, 1,
+                            cv2.LINE_AA)
             for axis, color in zip(range(cols.start, cols.stop), _COLORS, strict=True):
                 values = history[:, axis] / scale[row]
                 pts = np.stack([np.arange(len(values)) * (w - 1) / (n_max - 1),
