@@ -83,19 +83,30 @@ class LocalBackend:
 
     def run(self, cells: Sequence[Cell], ctx: CellContext, on_done: OnDone) -> None:
         import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor, as_completed
+        from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
         if not cells:
             return
         ctx = dataclasses.replace(ctx, threads=self.threads)
+        workers = min(self.workers, len(cells))
+        pending = list(cells)
         # spawn, not fork: the driver may hold torch / EGL state that must not be forked
-        with ProcessPoolExecutor(max_workers=min(self.workers, len(cells)), initializer=_limit_threads,
+        with ProcessPoolExecutor(max_workers=workers, initializer=_limit_threads,
                                  initargs=(self.threads,), mp_context=multiprocessing.get_context("spawn")) as pool:
-            futures = {pool.submit(run_cell, cell, ctx): cell for cell in cells}
+            # At most one cell per worker in flight: the executor queues one call beyond its workers,
+            # and a queued cell would start (and run to its end) after a stop had interrupted the others.
+            futures = {pool.submit(run_cell, cell, ctx): cell for cell in pending[:workers]}
+            del pending[:workers]
             try:
-                for future in as_completed(futures):
-                    error = future.exception()
-                    on_done(futures[future], None if error else future.result(), error)
+                while futures:
+                    done, _ = wait(futures, return_when=FIRST_COMPLETED)
+                    for future in done:
+                        cell = futures.pop(future)
+                        error = future.exception()
+                        on_done(cell, None if error else future.result(), error)
+                        if pending:
+                            nxt = pending.pop(0)
+                            futures[pool.submit(run_cell, nxt, ctx)] = nxt
             except KeyboardInterrupt as exc:
                 # Ctrl-C reaches the workers through the process group; a SIGTERM of the driver
                 # (StudyTerminated) does not: forward SIGINT once, so a training saves its resumable
