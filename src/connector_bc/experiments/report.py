@@ -403,8 +403,8 @@ def report_demos(manifest, results, paper, out: Path) -> StudyReport:
              "The paper's text trains m in {10, 25, 50, 75, ...}; its figure's data sit at x = 10, 30, 50, 70: the "
              "paper columns are matched by position."]
     if policy == "stride":
-        notes.append("No tuned stride config ships for this connector in the car_door setup (the old tunings knew "
-                     "the true socket pose), so the baseline is the default stride search.")
+        notes.append("No tuned stride config shipped for this connector and setup when the cell was planned, so "
+                     "the baseline is the default stride search.")
     claims = [_claim_demos(paper, groups), _claim_stride(paper, groups, baseline)]
     return StudyReport("demos", manifest["title"], manifest, table, png, notes, claims)
 
