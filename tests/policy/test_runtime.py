@@ -181,3 +181,12 @@ def test_forward_accepts_raw_uint8_images(policy):
     raw = torch.randint(0, 256, batch[OBS_IMAGES].shape, dtype=torch.uint8)
     normalised = dict(batch, **{OBS_IMAGES: (raw.float() - STATS.image_mean) / STATS.image_std})
     torch.testing.assert_close(policy(dict(batch, **{OBS_IMAGES: raw}))[0], policy(normalised)[0])
+
+
+def test_norm_stats_record_must_be_whole():
+    record = NormStats().to_dict()
+    assert NormStats.from_dict(record) == NormStats()
+    with pytest.raises(ValueError, match=r"missing fields \['image_std'\]"):
+        NormStats.from_dict({k: v for k, v in record.items() if k != "image_std"})
+    with pytest.raises(ValueError, match=r"unknown fields \['extra'\]"):
+        NormStats.from_dict(dict(record, extra=1))

@@ -50,9 +50,11 @@ class NormStats:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> NormStats:
-        unknown = set(d) - {"wrench_mean", "wrench_std", "image_mean", "image_std"}
-        if unknown:
-            raise ValueError(f"NormStats: unknown fields {sorted(unknown)}")
+        # a stored record must be whole: the defaults are for constructing, not for filling gaps
+        fields = {"wrench_mean", "wrench_std", "image_mean", "image_std"}
+        unknown, missing = set(d) - fields, fields - set(d)
+        if unknown or missing:
+            raise ValueError(f"NormStats: unknown fields {sorted(unknown)}, missing fields {sorted(missing)}")
         return cls(**d)
 
     @classmethod
