@@ -104,3 +104,12 @@ def test_several_studies_in_one_command_share_rounds(tmp_path, fake_backend):
     from connector_bc.cli import main
 
     assert main(["study", "sensor,nope", "--out", str(tmp_path)]) == 2
+
+
+def test_a_round_hands_out_the_longest_cells_first(tmp_path, fake_backend):
+    backend = fake_backend()
+    run_studies("demos", CPU, Paths(tmp_path), backend)
+    demos = [c.max_demos or 300 for c in backend.ran if hasattr(c, "max_demos")]
+    assert demos == sorted(demos, reverse=True) and demos[:3] == [300, 300, 300]
+    assert [c.seed for c in backend.ran[:3]] == [0, 1, 2]  # stable: ties keep the plan's order
+    assert backend.ran[-1].kind == "baseline"  # trains nothing, so it fills the end of the round

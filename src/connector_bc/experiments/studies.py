@@ -273,6 +273,16 @@ def resolve_studies(name: str) -> list[Study]:
 # --- the runner ------------------------------------------------------------------------------------
 
 
+def estimated_cost(cell: Cell) -> float:
+    """A relative cost, for ordering a round only: training samples (demos x epochs) times the k
+    stacked image channels' share of a step (k = 1 cells ran ~0.6x as long as k = 10 on the cpu
+    scale). Baselines train nothing and count as free."""
+    if not isinstance(cell, BCCell):
+        return 0.0
+    demos = cell.max_demos or grid_size(cell.data.grid)
+    return demos * cell.epochs * (1.0 + cell.history / 10)
+
+
 @dataclass
 class StudyState:
     study: Study
@@ -346,7 +356,9 @@ def run_studies(names: Sequence[str] | str, scale: Scale, paths: Paths, backend:
         for key in cells:
             if (r := load_result(paths, key)) is not None:
                 results[key] = r
-        missing = [c for k, c in cells.items() if k not in results]
+        # Longest first: a pool that ends a round on a long cell leaves its other workers idle
+        # (the demos study's m = 300 cells are ~30x its m = 10 cells). The sort is stable.
+        missing = sorted((c for k, c in cells.items() if k not in results), key=estimated_cost, reverse=True)
         skipped += len(cells) - len(missing)
         _log(f"round {round_ + 1}: {len(cells)} cells, {len(cells) - len(missing)} done, {len(missing)} to run"
              + (f" on {backend.describe()}" if missing and not dry_run else ""))
@@ -385,5 +397,5 @@ def run_studies(names: Sequence[str] | str, scale: Scale, paths: Paths, backend:
     return {"studies": manifests, "ran": ran, "skipped": skipped, "failed": failed}
 
 
-__all__ = ["PAPER_ORDER", "STUDIES", "STUDY_NAMES", "Entry", "Study", "bc_cell", "best_history", "dataset",
+__all__ = ["PAPER_ORDER", "STUDIES", "STUDY_NAMES", "Entry", "Study", "bc_cell", "best_history", "dataset", "estimated_cost",
            "group_results", "resolve_studies", "run_studies", "summarize"]
