@@ -110,3 +110,11 @@ def test_feedforward_best_claim_verdicts(ff, other, margin, verdict):
 
     summaries = {"feedforward": {"n": 3, "mu_sr": ff}, "lstm": {"n": 3, "mu_sr": other}, "rocket": {}}
     assert _claim_best(paper_values(), "sensor_feedforward_best", summaries, margin).verdict == verdict
+
+
+def test_a_flat_demos_curve_does_not_hold_and_says_why():
+    from connector_bc.experiments.report import _claim_demos
+
+    groups = {m: {"n": 3, "median_sr": 100.0} for m in (100, 200, 300)}
+    claim = _claim_demos(paper_values(), groups)
+    assert claim.verdict == "does not hold" and "flat" in claim.detail and "nan" not in claim.detail
