@@ -417,10 +417,10 @@ def _claim_demos(paper, groups) -> Claim:
     ms = sorted(pts)
     med = [pts[m]["median_sr"] for m in ms]
     rho = spearman(ms, med)
-    ok = rho > 0 and med[-1] > med[0]
     if math.isnan(rho):  # every median equal (the twin's ceiling): no trend to rank
         return _claim(paper, "demos_more_is_better", "does not hold",
                       f"median SR {med[0]:.1f} % at every m done ({', '.join(map(str, ms))}): flat, so ρ is undefined.")
+    ok = rho > 0 and med[-1] > med[0]
     return _claim(paper, "demos_more_is_better", "holds" if ok else "does not hold",
                   f"median SR {med[0]:.1f} % at m = {ms[0]} → {med[-1]:.1f} % at m = {ms[-1]}, Spearman ρ(m, median) "
                   f"= {rho:.2f}.")

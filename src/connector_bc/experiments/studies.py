@@ -397,5 +397,5 @@ def run_studies(names: Sequence[str] | str, scale: Scale, paths: Paths, backend:
     return {"studies": manifests, "ran": ran, "skipped": skipped, "failed": failed}
 
 
-__all__ = ["PAPER_ORDER", "STUDIES", "STUDY_NAMES", "Entry", "Study", "bc_cell", "best_history", "dataset", "estimated_cost",
-           "group_results", "resolve_studies", "run_studies", "summarize"]
+__all__ = ["PAPER_ORDER", "STUDIES", "STUDY_NAMES", "Entry", "Study", "bc_cell", "best_history", "dataset",
+           "estimated_cost", "group_results", "resolve_studies", "run_studies", "summarize"]
