@@ -57,6 +57,8 @@ def test_history_horizon_second_stage_runs_at_the_best_k(tmp_path, fake_backend,
     assert {e["role"]["k"] for e in stage2} == {k_best} and len(stage2) == 15
     # the (best k, h = 1) cells of stage 2 are the stage-1 cells: 15 + 12 distinct cells
     assert len(backend.ran) == 27
+    again = run_studies("history-horizon", CPU, Paths(tmp_path), fake_backend(_peak_at(k_best)))
+    assert again["ran"] == 0 and again["skipped"] == 27  # each distinct cell counted once, not per round
 
 
 def test_best_k_ties_go_to_the_longer_history(tmp_path, fake_backend):

@@ -353,13 +353,15 @@ def run_studies(names: Sequence[str] | str, scale: Scale, paths: Paths, backend:
     while any(round_ < len(s.study.stages) for s in states):
         entries = plan_round(states, scale, results, round_)
         cells = {e.cell.key: e.cell for e in entries}
-        for key in cells:
+        # A later round re-plans cells an earlier one had (the h sweep's h = 1 cells are the k
+        # sweep's): those are in `results` already, so each cell is read and counted once.
+        for key in cells.keys() - results.keys():
             if (r := load_result(paths, key)) is not None:
                 results[key] = r
+                skipped += 1
         # Longest first: a pool that ends a round on a long cell leaves its other workers idle
         # (the demos study's m = 300 cells are ~30x its m = 10 cells). The sort is stable.
         missing = sorted((c for k, c in cells.items() if k not in results), key=estimated_cost, reverse=True)
-        skipped += len(cells) - len(missing)
         _log(f"round {round_ + 1}: {len(cells)} cells, {len(cells) - len(missing)} done, {len(missing)} to run"
              + (f" on {backend.describe()}" if missing and not dry_run else ""))
         if dry_run:
