@@ -442,7 +442,7 @@ def report_connectors(manifest, results, paper, out: Path) -> StudyReport:
     t4 = paper["table_4"]
     expected = _expected_seeds(manifest)
     groups = {c: summarize(rs) for (c,), rs in group_results(manifest["entries"], results, ("row",)).items()}
-    names = list(groups)
+    names = sorted(groups, key=lambda c: (c not in t4["rows"], c))  # A-D as the paper, then the car door
 
     def steps(v: float | None) -> str:
         return "—" if v is None else f"{v / CONTROL_HZ:.2f} ({v:.0f})"

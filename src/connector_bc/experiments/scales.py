@@ -75,6 +75,9 @@ class Scale:
     grid_300: str = "3,10,10"
     val_108: int = 10
     val_300: int = 30
+    connectors_grid: str = "3,10,10"
+    """Table IV's demo grid per connector (the paper: 300 demos, N = 30)."""
+    connectors_val: int = 30
     history_values: tuple[int, ...] = (1, 3, 5, 7, 10)
     horizon_values: tuple[int, ...] = (1, 3, 5, 7, 10)
     demo_counts: tuple[int, ...] = (10, 25, 50, 75, 100, 200, 300)
@@ -142,13 +145,17 @@ SCALES: dict[str, Scale] = {
             "96 x 96 px images instead of 224 x 224",
             "Table I: small_cnn with its three readouts (spatial_softmax, flatten, gap) and resnet18 at 64 px "
             "(random init) instead of the 25 pretrained torchvision backbones",
+            "Table IV: 108 demos (3x6x6) and N = 10 per connector instead of 300 (3x10x10) and N = 30, as the "
+            "car-door studies; a 300-demo cell costs about 2x, so 5 connectors x 3 seeds fit a session",
         ),
+        connectors_grid="3,6,6", connectors_val=10,
     ),
     "tiny": Scale(
         name="tiny", preset="tiny", image_size=32, vision=None, pretrained=None,
         backbones=(Backbone("small_cnn", "spatial_softmax"), Backbone("small_cnn", "gap")),
         seeds=(0,), trials=2, test_poses=2, epochs=1, car_door="D", connectors=("D",),
         grid_108="1,1,3", grid_300="1,1,3", val_108=1, val_300=1,
+        connectors_grid="1,1,3", connectors_val=1,
         history_values=(1, 2), horizon_values=(1, 2), demo_counts=(1, 3),
         sensors=("feedforward", "lstm"), heads=("feedforward", "transformer_encoder"), latency_steps=5,
         reductions=(

@@ -13,7 +13,7 @@ writes a manifest per study (``OUT/studies/<name>.json``) that the report reads.
 | sensor           | Table II  | 4 sensor backbones x 3 = 12, k = h = 10                                   |
 | heads            | Table III | 3 heads x 3 = 9 (the feedforward row is the sensor study's)              |
 | demos            | Fig. 4    | m in {10,25,50,75,100,200,300} x 3 = 21 on one 300-demo set, + stride    |
-| connectors       | Table IV  | A-D x 3 = 12, positioning setup, 300 demos                               |
+| connectors       | Table IV  | (A-D + car door) x 3 = 15; A-D in the positioning setup; 300 demos (cpu: 108) |
 | mse-vs-success   | §V        | none: a scatter over every cell run so far                               |
 | paper            | all       | the union                                                                |
 """
@@ -227,9 +227,15 @@ def _demos(scale: Scale, state: Mapping[str, Any]) -> list[Entry]:
 
 
 def _connectors(scale: Scale, state: Mapping[str, Any]) -> list[Entry]:
+    """A-D in the positioning setup, and the car door in its own setup as the reference row (the
+    paper's Table IV has A-D only; its car-door number is the 108-demo headline of §IV)."""
+    # Smallest tolerance first (D before A): its cells answer the open question soonest. The report
+    # orders the rows as the paper does.
+    rows = [(c, POSITIONING_SETUP) for c in reversed(scale.connectors) if c != scale.car_door]
+    rows.append((scale.car_door, CAR_DOOR_SETUP))
     entries = []
-    for c in scale.connectors:
-        data = dataset(scale, c, POSITIONING_SETUP, scale.grid_300, scale.val_300)
+    for c, setup in rows:
+        data = dataset(scale, c, setup, scale.connectors_grid, scale.connectors_val)
         entries += [Entry(bc_cell(scale, data, seed, history=10, horizon=10), {"row": c}) for seed in scale.seeds]
     return entries
 
@@ -245,7 +251,7 @@ STUDIES: dict[str, Study] = {
     "sensor": Study("sensor", "Sensor backbones (k = h = 10)", "table_2", (_sensor,)),
     "heads": Study("heads", "Action heads (k = h = 10)", "table_3", (_heads,)),
     "demos": Study("demos", "Number of demonstrations (subsets of one 300-demo set)", "figure_4", (_demos,)),
-    "connectors": Study("connectors", "Connector geometries A-D (positioning setup, 300 demos)", "table_4",
+    "connectors": Study("connectors", "Connector geometries A-D (positioning setup) and the car door", "table_4",
                         (_connectors,)),
     "mse-vs-success": Study("mse-vs-success", "Validation MSE vs success over every cell", "claims", ()),
 }
