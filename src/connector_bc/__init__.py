@@ -22,4 +22,19 @@ def _hide_triton() -> None:
         sys.modules["triton"] = None  # `import triton` now raises ImportError
 
 
+ENV_ID = "connector_bc/ConnectorInsertion-v0"
+
+
+def register_env() -> None:
+    """Register the twin with Gymnasium. The entry point is a string, so this loads neither MuJoCo
+    nor the env module: ``import connector_bc`` stays cheap and
+    ``gymnasium.make("connector_bc/ConnectorInsertion-v0")`` works right after it."""
+    import gymnasium
+
+    if ENV_ID not in gymnasium.registry:
+        gymnasium.register(id=ENV_ID, entry_point="connector_bc.sim.env:ConnectorInsertionEnv",
+                           max_episode_steps=300, disable_env_checker=True)
+
+
 _hide_triton()
+register_env()

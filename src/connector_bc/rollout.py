@@ -15,6 +15,7 @@ Watchdog and safety limits (:class:`RunLoopConfig`; every check is off when its 
 | clamp | the target is clipped to ``±action_limit`` (normalised units) | - |
 | invalid action | a NaN or infinite action | ``invalid_action`` |
 | deadline | observe -> command took longer than ``deadline_s``: a **miss**. The late action is discarded and a **zero target wrench** is sent instead (in force mode: stay compliant, push nowhere; the arm yields to contact and comes to rest), never the previous target. ``max_consecutive_misses`` misses in a row stop the episode | ``deadline`` |
+| sensor | a non-finite wrench reading (or peak force): always on, since ``NaN > limit`` is False and would disable every limit | ``invalid_sensor`` |
 | damage | the measured force norm (or ``info["peak_force"]``, the robot's peak since the last step) exceeds ``force_limit``, or the torque norm ``torque_limit`` | ``damage_limit`` |
 | workspace | ``info["tcp_pose"]`` = (x, y, z, yaw) relative to the socket leaves :class:`Workspace` | ``workspace`` |
 | signals | SIGINT (Ctrl-C) or SIGTERM (with ``handle_signals``); a second signal raises ``KeyboardInterrupt`` at once | ``interrupted`` |
@@ -64,7 +65,7 @@ class Controller(Protocol):
     def select_action(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> np.ndarray: ...
 
 
-STOP_REASONS = ("deadline", "damage_limit", "workspace", "interrupted", "invalid_action")
+STOP_REASONS = ("deadline", "damage_limit", "workspace", "interrupted", "invalid_action", "invalid_sensor")
 
 
 @dataclass(frozen=True)
@@ -206,8 +207,12 @@ def _signal_guard(enabled: bool) -> Iterator[Callable[[], str | None]]:
 
 def _safety_stop(config: RunLoopConfig, obs: dict[str, np.ndarray], info: dict[str, Any]) -> tuple[str, str] | None:
     wrench = np.asarray(obs["wrench"], dtype=np.float64)
+    peak = float(info.get("peak_force", 0.0))
+    if not (np.all(np.isfinite(wrench)) and math.isfinite(peak)):
+        # checked first and always: every comparison with NaN is False, so no limit below could fire
+        return "invalid_sensor", f"non-finite wrench reading {wrench.tolist()} (peak force {peak})"
     if config.force_limit is not None:
-        force = max(float(np.linalg.norm(wrench[:3])), float(info.get("peak_force", 0.0)))
+        force = max(float(np.linalg.norm(wrench[:3])), peak)
         if force > config.force_limit:
             return "damage_limit", f"|F| = {force:.1f} N > {config.force_limit:g} N"
     if config.torque_limit is not None:

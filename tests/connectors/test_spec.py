@@ -81,3 +81,15 @@ def test_invalid_specs_name_the_file_field_and_value(tmp_path, edit, message):
 def test_unknown_name_lists_the_known_ones():
     with pytest.raises(SpecError, match="known: car_door, A, B, C, D"):
         load_connector("usb_c")
+
+
+def test_check_prints_the_section_name_literally(tmp_path, capsys):
+    """Issue 19 #9: rich ate `[plug]` as markup, so the message read 'missing table  with fields'."""
+    from connector_bc.cli import main
+
+    path = tmp_path / "noplug.toml"
+    start, end = VALID.index("[plug]"), VALID.index("[socket]")
+    path.write_text(VALID[:start] + VALID[end:])
+    assert main(["connectors", "--check", str(path)]) == 2
+    err = " ".join(capsys.readouterr().err.split())  # rich may wrap a long line
+    assert "missing table [plug] with fields" in err

@@ -190,3 +190,31 @@ def test_norm_stats_record_must_be_whole():
         NormStats.from_dict({k: v for k, v in record.items() if k != "image_std"})
     with pytest.raises(ValueError, match=r"unknown fields \['extra'\]"):
         NormStats.from_dict(dict(record, extra=1))
+
+
+@pytest.mark.parametrize("bad", [float("inf"), float("-inf"), float("nan")])
+def test_non_finite_network_output_reaches_the_run_loop_as_invalid_action(policy, bad):
+    """Issue 19 #3: select_action clipped ±inf to ±1, a full-scale push the run loop never saw."""
+    from connector_bc.rollout import run_episode
+
+    with torch.no_grad():
+        policy.network.head.net[-1].bias.fill_(bad)
+    action = policy.select_action(_obs(np.random.default_rng(0)))
+    assert not np.all(np.isfinite(action))
+
+    class _Robot:
+        sent: list = []
+
+        def reset(self, start_pose):
+            return _obs(np.random.default_rng(1)), {}
+
+        def step(self, action):
+            self.sent.append(action)
+            return _obs(np.random.default_rng(2)), {}, False
+
+        def stop(self):
+            pass
+
+    robot = _Robot()
+    result = run_episode(robot, policy, None, max_steps=5)
+    assert result.stop_reason == "invalid_action" and robot.sent == []

@@ -90,7 +90,6 @@ def test_target_wrench_is_clamped(rig):
     assert len(nonzero) > 0
     np.testing.assert_allclose(nonzero, np.tile(expected, (len(nonzero), 1)), atol=1e-6)
     assert np.all(np.abs(sent) <= np.array([8, 8, 8, 0.5, 0.5, 0.5]) + 1e-9)
-    np.testing.assert_allclose(config.scale([np.nan, np.inf, -np.inf, 0, 0, 0]), 0.0)
 
 
 def test_selection_vector_and_limits(rig):
@@ -278,3 +277,23 @@ def test_reset_reuploads_the_script_and_retracts(rig):
     assert len(moves) == 3
     assert moves[0][0][2] == pytest.approx(config.socket_tcp_pose[2] + config.approach_height)  # straight up first
     assert all(m[1] == config.move_speed for m in moves)
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf")])
+def test_non_finite_force_reading_stops_at_once_and_latches_zero(rig, bad):
+    """Issue 19 #2: NaN > force_limit is False, so a NaN reading used to disable the damage limit
+    (a fake UR reading NaN had `blind` push 6 N for 187 commands)."""
+    robot, ur, config = rig(FakeUR(force=[0.0, 0.0, bad, 0.0, 0.0, 0.0]))
+    result = run_episode(robot, Scripted([[0, 0, 0.6, 0, 0, 0]]), START, max_steps=50, config=config.loop_config())
+    assert result.stop_reason == "invalid_sensor" and not result.success
+    assert result.steps == 0
+    assert np.all(_wrenches(ur) == 0)  # the 500 Hz loop latched zero: nothing was pushed
+    _assert_stopped(ur, robot)
+
+
+@pytest.mark.parametrize("bad", [float("inf"), float("-inf"), float("nan")])
+def test_non_finite_action_is_refused_not_mapped_to_a_number(make_config, bad):
+    """Issue 19 #3: URConfig.scale mapped ±inf to 0; now nothing below the run loop hides it."""
+    config = make_config()
+    with pytest.raises(ValueError, match="non-finite"):
+        config.scale(np.array([0, 0, bad, 0, 0, 0]))

@@ -190,3 +190,21 @@ def test_lateral_offset_beyond_the_clearance_blocks_at_the_mouth():
         info = rollout(env, BlindController(spec), [offset, 0, 0.003, 0])
         assert info["is_success"] == inserts, offset
     assert info["failure"] == "jammed"
+
+
+def test_readme_env_snippet_runs_after_import_connector_bc_alone():
+    """Issue 19 #7: `import connector_bc` must register the env (only `connector_bc.sim` did).
+    Runs the README's snippet verbatim in a fresh interpreter, where nothing else is imported."""
+    import re
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    snippet = re.search(r"<!-- env-snippet -->\s*```python\n(.*?)```", readme, re.S).group(1)
+    code = "\n".join(line[2:] if line.startswith("  ") else line for line in snippet.splitlines())
+    assert "import connector_bc" in code and "connector_bc.sim" not in code
+    done = subprocess.run([sys.executable, "-c", code + "\nprint('ok', obs['image'].shape)"],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "ok (96, 96)" in done.stdout

@@ -26,7 +26,8 @@ def list_connectors(argv: list[str], prog: str) -> int:
     try:
         specs = [load_connector(args.check)] if args.check else [load_connector(n) for n in available_connectors()]
     except SpecError as err:
-        Console(stderr=True).print(f"[red]invalid connector spec[/red]: {err}")
+        # markup=False: a message names TOML tables such as [plug], which rich would eat as tags
+        Console(stderr=True).print(f"invalid connector spec: {err}", markup=False, highlight=False)
         return 2
     rows = [s.summary_row() for s in specs]
     table = Table(title="connectors")

@@ -2,7 +2,8 @@
 
 The paper's operator takes about 120 steps (6 s) per insertion, up to 250 when the plug jams,
 corrects jams and overlays a sinusoidal wiggle. The privileged expert of ``sim.scripted`` takes
-about 35. This one wraps the same alignment logic and makes it human:
+about 35. This one drives from what a person sees, late and a little wrong, and behaves as a
+person at the puck does:
 
 | behaviour | parameter | default |
 |---|---|---|
@@ -10,10 +11,23 @@ about 35. This one wraps the same alignment logic and makes it human:
 | perception error: a per-episode bias and per-step jitter | ``bias_lateral``, ``jitter_lateral``, ``bias_yaw``, ``jitter_yaw`` | 0.08 mm, 0.05 mm, 0.25°, 0.1° (σ) |
 | saturated deflection: rarely pushes the puck to its stop | ``max_deflection`` | 0.45 of full scale (4.5 N, 0.45 N·m) |
 | smoothed deflection: hand + puck dynamics, a first-order lag | ``smoothing`` | 0.3 per step |
-| careful approach: aims at a few mm, then slows down | ``lateral_saturation`` | 4 mm of error for full deflection |
-| overshoot now and then, then recovers | ``overshoot_probability``, ``overshoot_gain`` | 0.35 of episodes, ×3 gain until the first crossing |
+| a gain a person can hold with that lag (crossover model, below) | ``lateral_saturation``, ``yaw_saturation``, ``axial_saturation`` | 8 mm, 6°, 8 mm of error for full deflection |
+| anticipation: leads the motion they see | ``lead_s`` | 0.15 s |
+| overshoot now and then, then recovers | ``overshoot_probability``, ``overshoot_gain`` | 0.35 of episodes, ×2 gain until the first crossing |
+| waits until the plug is over the mouth and still before pushing | ``align_lateral``, ``align_yaw``, ``settle_steps``, ``settle_speed`` | 0.3 of the chamfer, 1°, 3 steps under 1.5 mm/s |
+| stops pushing and re-aligns when the plug slides off the mouth | ``abort_lateral`` | 1.0 of the chamfer |
 | wiggle: a sinusoid overlaid on the output | ``wiggle_force``, ``wiggle_torque``, ``wiggle_hz`` | 0.06, 0.06, 1.5 Hz |
-| backs off and re-aligns when the wrench shows a jam | ``jam_force``, ``jam_steps``, ``backoff_steps`` | resisting Fz ≥ 60 % of the push with < 0.1 mm progress for 10 steps; 8 steps back |
+| backs off when it sees the push stall (no wrench: a SpaceMouse has no force feedback) | ``jam_steps``, ``jam_progress``, ``backoff_steps`` | < 0.1 mm of progress for 10 steps of pushing; up to 8 steps back, to the hover height |
+| then looks again and re-aligns, with memory of the jams | ``refocus``, ``search_step`` | the perception bias shrinks ×0.5 per jam; from the 2nd jam on the aim steps around the believed centre by 0.5 of the clearance per jam |
+
+**Why these gains.** The plant is an integrator (the force controller turns a target force into a
+speed: 20 mm/s at full scale), seen through 150 ms of lag and the 0.14 s smoothing of the hand.
+McRuer's crossover model says a person sets their gain so that such a loop crosses over with a
+comfortable phase margin. At 4 mm for full deflection (the first version of this demonstrator)
+the loop crosses at about 5 rad/s with a 12° margin: on the small housings the plug swung through
+the target about 10 times per demo before it entered (issue 13's diagnosis), and the demos
+taught BC to push while swinging. At 8 mm with a 0.15 s lead it crosses at about 2.5 rad/s with a
+margin above 50°: one overshoot at most, then it settles.
 
 Its randomness comes from its own seeded generator, so a demo is reproducible from
 (start pose, env seed, expert seed).
@@ -30,6 +44,9 @@ import numpy as np
 from connector_bc.connectors import ConnectorSpec
 from connector_bc.sim.frames import socket_to_tool_action
 
+DEMONSTRATOR_VERSION = "human-like-2"
+"""Part of every study's dataset key: a change of behaviour here makes new datasets and cells."""
+
 
 @dataclass
 class HumanLikeExpertConfig:
@@ -40,22 +57,27 @@ class HumanLikeExpertConfig:
     jitter_yaw: float = math.radians(0.1)
     max_deflection: float = 0.45
     smoothing: float = 0.3
-    lateral_saturation: float = 4.0e-3
-    yaw_saturation: float = math.radians(3.0)
+    lateral_saturation: float = 8.0e-3
+    yaw_saturation: float = math.radians(6.0)
+    axial_saturation: float = 8.0e-3
+    lead_s: float = 0.15
     hover: float = 1.5e-3
-    axial_saturation: float = 4.0e-3
     align_lateral: float = 0.3  # fraction of the chamfer
     align_yaw: float = math.radians(1.0)
+    settle_steps: int = 3
+    settle_speed: float = 1.5e-3  # m/s of perceived lateral speed
+    abort_lateral: float = 1.0  # fraction of the chamfer
     push: float = 0.35
     overshoot_probability: float = 0.35
-    overshoot_gain: float = 3.0
+    overshoot_gain: float = 2.0
     wiggle_force: float = 0.06
     wiggle_torque: float = 0.06
     wiggle_hz: float = 1.5
-    jam_force: float = 0.6
     jam_steps: int = 10
     jam_progress: float = 0.1e-3
     backoff_steps: int = 8
+    refocus: float = 0.5
+    search_step: float = 0.5  # fraction of the clearance
 
     def __post_init__(self) -> None:
         if not 0 < self.smoothing <= 1:
@@ -64,10 +86,22 @@ class HumanLikeExpertConfig:
             raise ValueError(f"HumanLikeExpertConfig.max_deflection = {self.max_deflection}: must be in (0, 1]")
         if self.lag_steps < 0:
             raise ValueError(f"HumanLikeExpertConfig.lag_steps = {self.lag_steps}: must be >= 0")
+        if self.lead_s < 0:
+            raise ValueError(f"HumanLikeExpertConfig.lead_s = {self.lead_s}: must be >= 0")
+        if not 0 < self.refocus <= 1:
+            raise ValueError(f"HumanLikeExpertConfig.refocus = {self.refocus}: must be in (0, 1]")
+        if self.settle_steps < 1:
+            raise ValueError(f"HumanLikeExpertConfig.settle_steps = {self.settle_steps}: must be >= 1")
+
+
+APPROACH, PUSH, BACKOFF = "approach", "push", "backoff"
 
 
 class HumanLikeExpert:
-    """Controller protocol: ``reset()`` and ``select_action(obs, info)``; reads ``info["privileged"]``."""
+    """Controller protocol: ``reset()`` and ``select_action(obs, info)``; reads ``info["privileged"]``.
+
+    ``phase`` (approach, push, backoff) and ``jams`` are public, for tests and analysis.
+    """
 
     def __init__(self, spec: ConnectorSpec, config: HumanLikeExpertConfig | None = None, seed: int = 0,
                  control_hz: float = 20.0):
@@ -82,30 +116,58 @@ class HumanLikeExpert:
         c = self.config
         self.rng = np.random.default_rng([self._seed, self._episode])
         self._episode += 1
-        self._bias = np.array([*self.rng.normal(0, c.bias_lateral, 2), 0.0, self.rng.normal(0, c.bias_yaw)])
-        self._seen: deque[np.ndarray] = deque(maxlen=c.lag_steps + 1)
+        self._bias_scale = 1.0
+        self._draw_bias()
+        self._seen: deque[np.ndarray] = deque(maxlen=c.lag_steps + 2)
+        self._velocity = np.zeros(4)
         self._output = np.zeros(6, dtype=np.float32)
         self._t = 0
         self._phase0 = self.rng.uniform(0, 2 * math.pi)
         self._overshooting = self.rng.random() < c.overshoot_probability
         self._first_sign: np.ndarray | None = None
-        self._inserting = False
+        self.phase = APPROACH
+        self._settled = 0
         self._backoff = 0
         self._best_depth = -np.inf
         self._stalled = 0
+        self._aim = np.zeros(2)  # lateral offset of the aim point from the believed centre (search)
         self.jams = 0
 
-    def _perceive(self, true_pose: np.ndarray) -> np.ndarray:
+    def _draw_bias(self) -> None:
+        c, s = self.config, self._bias_scale
+        self._bias = np.array([*self.rng.normal(0, s * c.bias_lateral, 2), 0.0, self.rng.normal(0, s * c.bias_yaw)])
+
+    def _perceive(self, true_pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(pose, velocity) as the person saw them ``lag_steps`` ago."""
         c = self.config
         jitter = np.array([*self.rng.normal(0, c.jitter_lateral, 2), 0.0, self.rng.normal(0, c.jitter_yaw)])
         self._seen.append(np.asarray(true_pose, dtype=float) + self._bias + jitter)
-        return self._seen[0]  # the oldest: what the person saw lag_steps ago
+        i = max(0, len(self._seen) - 1 - c.lag_steps)  # the frame of lag_steps ago
+        if i >= 1:
+            # a person judges motion over a few frames, not from one jittery difference
+            raw = (self._seen[i] - self._seen[i - 1]) / self.dt
+            self._velocity = 0.5 * self._velocity + 0.5 * raw
+        return self._seen[i], self._velocity
+
+    def _after_jam(self) -> None:
+        """A person who jammed looks again, more carefully, and from the second jam on aims a
+        little beside where they believed the centre was."""
+        c = self.config
+        self.jams += 1
+        self._bias_scale *= c.refocus
+        self._draw_bias()
+        if self.jams >= 2:
+            angle = self.rng.uniform(0, 2 * math.pi)
+            radius = c.search_step * self.spec.socket.clearance * (self.jams - 1)
+            self._aim = radius * np.array([math.cos(angle), math.sin(angle)])
 
     def select_action(self, obs: dict, info: dict) -> np.ndarray:
         c = self.config
         self._t += 1
         true_pose = np.asarray(info["privileged"]["relative_pose"], dtype=float)
-        dx, dy, dz, dyaw = self._perceive(true_pose)
+        seen, velocity = self._perceive(true_pose)
+        dx, dy = seen[0] - self._aim[0], seen[1] - self._aim[1]
+        dz, dyaw = seen[2], seen[3]
         depth = -true_pose[2]  # depth is felt (the plug stops), not seen: no lag on it
         gain = 1.0
         if self._overshooting:
@@ -115,32 +177,42 @@ class HumanLikeExpert:
             elif np.any(sign != self._first_sign):
                 self._overshooting = False  # crossed over: from here on, careful again
             gain = c.overshoot_gain
-        fx = -gain * float(np.clip(dx / c.lateral_saturation, -1, 1))
-        fy = -gain * float(np.clip(dy / c.lateral_saturation, -1, 1))
-        yaw_t = -float(np.clip(dyaw / c.yaw_saturation, -1, 1))
-        aligned = math.hypot(dx, dy) < c.align_lateral * self.spec.socket.chamfer and abs(dyaw) < c.align_yaw
-        if depth > 0.5 * self.spec.socket.chamfer:
-            aligned = True
+        lead = c.lead_s
+        fx = -gain * float(np.clip((dx + lead * velocity[0]) / c.lateral_saturation, -1, 1))
+        fy = -gain * float(np.clip((dy + lead * velocity[1]) / c.lateral_saturation, -1, 1))
+        yaw_t = -float(np.clip((dyaw + lead * velocity[3]) / c.yaw_saturation, -1, 1))
+        chamfer = self.spec.socket.chamfer
+        lateral = math.hypot(dx, dy)
+        in_mouth = depth > 0.5 * chamfer  # the walls guide it from here
 
-        if self._backoff > 0:
+        if self.phase == APPROACH:
+            still = math.hypot(velocity[0], velocity[1]) < c.settle_speed
+            aligned = lateral < c.align_lateral * chamfer and abs(dyaw) < c.align_yaw
+            self._settled = self._settled + 1 if (aligned and still) or in_mouth else 0
+            if self._settled >= c.settle_steps:
+                self.phase, self._best_depth, self._stalled = PUSH, -np.inf, 0
+        elif self.phase == PUSH and not in_mouth and lateral > c.abort_lateral * chamfer:
+            self.phase, self._settled = APPROACH, 0  # it slid off the mouth: stop, re-align
+        elif self.phase == BACKOFF:
             self._backoff -= 1
-            push = -0.5
-            if self._backoff == 0:
-                self._inserting = False
-        elif aligned or self._inserting:
-            self._inserting = True
+            if self._backoff <= 0 or dz > c.hover:
+                self.phase, self._settled = APPROACH, 0
+
+        if self.phase == PUSH:
             push = c.push
-            resisting = -float(obs["wrench"][2]) > c.jam_force * c.push * 10.0  # N: the push is 10 N per unit
+            # A SpaceMouse gives no force feedback: the person sees the plug stop, nothing more.
             if depth > self._best_depth + c.jam_progress:
                 self._best_depth, self._stalled = depth, 0
-            elif resisting:
+            else:
                 self._stalled += 1
-            if self._stalled >= c.jam_steps:
-                self._backoff, self._stalled, self._best_depth = c.backoff_steps, 0, -np.inf
-                self.jams += 1
-            fx, fy = 0.5 * fx, 0.5 * fy
-        else:
-            push = float(np.clip((dz - c.hover) / c.axial_saturation, -1, 1))
+            if self._stalled >= c.jam_steps and not depth > 0.8 * self.spec.socket.depth:
+                self.phase, self._backoff = BACKOFF, c.backoff_steps
+                self._after_jam()
+            fx, fy = 0.5 * fx, 0.5 * fy  # pressing on a wall only adds friction
+        if self.phase == BACKOFF:
+            push = -0.5
+        elif self.phase == APPROACH:
+            push = float(np.clip((dz - c.hover + lead * velocity[2]) / c.axial_saturation, -1, 1))
 
         phase = 2 * math.pi * c.wiggle_hz * self._t * self.dt + self._phase0
         fx += c.wiggle_force * math.sin(phase)

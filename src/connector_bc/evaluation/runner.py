@@ -12,9 +12,12 @@ from typing import Any
 import numpy as np
 
 from connector_bc.connectors import ConnectorSpec
-from connector_bc.rollout import Controller, run_episode
+from connector_bc.rollout import STOP_REASONS, Controller, run_episode
 
-FAILURE_MODES = ("jammed", "missed", "timeout", "force_limit")
+ENV_FAILURES = ("jammed", "missed", "timeout", "force_limit")
+FAILURE_MODES = (*ENV_FAILURES, *STOP_REASONS, "other")
+"""Every unsuccessful trial falls in exactly one: the env's failure, else the run loop's stop
+reason, else ``other`` (a failure this table does not know)."""
 
 
 def random_start_poses(spec: ConnectorSpec, trials: int, seed: int) -> np.ndarray:
@@ -30,7 +33,7 @@ def pose_to_dict(pose: Sequence[float]) -> dict[str, float]:
 
 def summarise(episodes: list[dict[str, Any]]) -> dict[str, Any]:
     successes = [e for e in episodes if e["success"]]
-    failures = Counter(e["failure"] for e in episodes if not e["success"])
+    failures = Counter(e["failure"] if e["failure"] in FAILURE_MODES else "other" for e in episodes if not e["success"])
     return {
         "success_rate": len(successes) / len(episodes) if episodes else 0.0,
         "trials": len(episodes),

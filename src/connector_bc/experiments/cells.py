@@ -27,7 +27,11 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, ClassVar
 
+from connector_bc.demos.expert import DEMONSTRATOR_VERSION
 from connector_bc.training.config import TrainConfig
+
+LEGACY_DEMONSTRATOR = "human-like-1"
+"""The demonstrator of cells whose dataset spec has no ``demonstrator`` field (before issue 13 fixed it)."""
 
 CELL_FORMAT = 1
 """Bumped when a change of the protocol makes old results incomparable (it is part of every key)."""
@@ -83,6 +87,9 @@ class DatasetSpec:
     image_size: int
     seed: int = 0
     rotations: str = "paired"
+    demonstrator: str = DEMONSTRATOR_VERSION
+    """Which behaviour of the human-like demonstrator collected it (demos/expert.py): a new
+    version makes new datasets and cells, and the report marks the older cells as stale."""
 
     @property
     def name(self) -> str:
@@ -126,6 +133,9 @@ def ensure_dataset(spec: DatasetSpec, root: Path) -> tuple[Path, float]:
     path, done = root / f"{spec.name}.zarr", root / f"{spec.name}.json"
     if done.is_file():
         return path, 0.0
+    if spec.demonstrator != DEMONSTRATOR_VERSION:
+        raise ValueError(f"dataset {spec.name}: demonstrator {spec.demonstrator!r} is not the one this code collects "
+                         f"with ({DEMONSTRATOR_VERSION!r}); check out the commit that had it")
     tick = time.perf_counter()
     with _file_lock(root / f"{spec.name}.lock"):
         if done.is_file():
@@ -354,7 +364,7 @@ CELL_KINDS: dict[str, type] = {"bc": BCCell, "baseline": BaselineCell}
 def cell_from_config(config: dict[str, Any]) -> Cell:
     """Rebuild a cell from the ``config`` of its result JSON."""
     body = {k: v for k, v in config.items() if k not in ("kind", "format")}
-    body["data"] = DatasetSpec(**body["data"])
+    body["data"] = DatasetSpec(**{"demonstrator": LEGACY_DEMONSTRATOR, **body["data"]})
     try:
         cls = CELL_KINDS[config["kind"]]
     except KeyError:
@@ -387,5 +397,10 @@ def run_cell(cell: Cell, ctx: CellContext) -> dict[str, Any]:
     return result
 
 
-__all__ = ["BCCell", "BaselineCell", "Cell", "CellContext", "CellTrainConfig", "DatasetSpec", "Paths",
+def cell_demonstrator(result: dict[str, Any]) -> str:
+    """The demonstrator version a finished cell's dataset was collected with."""
+    return result["config"]["data"].get("demonstrator", LEGACY_DEMONSTRATOR)
+
+
+__all__ = ["LEGACY_DEMONSTRATOR", "BCCell", "BaselineCell", "cell_demonstrator", "Cell", "CellContext", "CellTrainConfig", "DatasetSpec", "Paths",
            "cell_from_config", "ensure_dataset", "load_result", "load_results", "run_cell", "stable_hash"]

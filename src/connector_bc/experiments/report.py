@@ -13,6 +13,7 @@ import csv
 import html
 import math
 import tomllib
+from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from importlib import resources
@@ -103,6 +104,8 @@ class StudyReport:
     figure: Path | None = None
     notes: list[str] = field(default_factory=list)
     claims: list[Claim] = field(default_factory=list)
+    stale: str = ""
+    """Why the cells are out of date, or '' (see :func:`stale_note`)."""
 
 
 def _claim(paper: Mapping[str, Any], cid: str, verdict: str, detail: str) -> Claim:
@@ -590,6 +593,7 @@ def _markdown(rep: StudyReport, paper: Mapping[str, Any]) -> str:
     source = paper.get(m["source"], {}) if m["source"] != "claims" else {}
     lines = [f"# {rep.title}" + (f" ({source.get('name')})" if source else ""), ""]
     lines += [f"> {line}" if not line.startswith("-") else f"> {line}" for line in m["header"]]
+    lines += [f"> **Stale:** {rep.stale}" for _ in [0] if rep.stale]
     lines += ["", f"Command: `{m['command']}`" if m.get("command") else "",
               f"Cells: {m['cells_done']}/{m['cells_total']} done" + ("" if m.get("complete") else " (incomplete)")
               + (f"; blocked: {m['blocked']}" if m.get("blocked") else "") + f"; updated {m['updated']}.", ""]
@@ -602,6 +606,22 @@ def _markdown(rep: StudyReport, paper: Mapping[str, Any]) -> str:
     if rep.claims:
         lines += ["", "Does the finding hold in the twin?", ""] + [f"- {c.line()}" for c in rep.claims]
     return "\n".join(lines).replace("\n\n\n", "\n\n") + "\n"
+
+
+def stale_note(manifest: Mapping[str, Any], results: Mapping[str, Any]) -> str:
+    """Why a study's cells are out of date ('' when they are not): their datasets came from an
+    older demonstrator than the one the code collects with now."""
+    from connector_bc.demos.expert import DEMONSTRATOR_VERSION
+    from connector_bc.experiments.cells import LEGACY_DEMONSTRATOR, cell_demonstrator
+
+    done = [results[e["key"]] for e in manifest["entries"] if e["key"] in results]
+    versions = Counter(cell_demonstrator(r) for r in done)
+    versions.pop(DEMONSTRATOR_VERSION, None)
+    if not versions:
+        return ""
+    parts = [f"{n} of {len(done)} cells came from datasets of demonstrator {v}"
+             + (" (before the fix of issue 13)" if v == LEGACY_DEMONSTRATOR else "") for v, n in versions.items()]
+    return "; ".join(parts) + f". The code now collects with {DEMONSTRATOR_VERSION}: re-run the command to refresh them."
 
 
 def write_report(out: Path, names: Sequence[str] | None = None, report_dir: Path | None = None) -> dict[str, Any]:
@@ -623,6 +643,7 @@ def write_report(out: Path, names: Sequence[str] | None = None, report_dir: Path
     reports = []
     for name, manifest in manifests.items():
         rep = RENDERERS[name](manifest, results, paper, report_dir)
+        rep.stale = stale_note(manifest, results)
         (report_dir / f"{name}.md").write_text(_markdown(rep, paper))
         rep.table.write_csv(report_dir / f"{name}.csv")
         reports.append(rep)
@@ -659,6 +680,8 @@ def _html(reports: Sequence[StudyReport], paper: Mapping[str, Any]) -> str:
                      + "</h2>")
         if m["header"] != reports[0].manifest["header"]:
             parts.append("<div class='header'>" + "<br>".join(esc(x) for x in m["header"]) + "</div>")
+        if rep.stale:
+            parts.append(f"<div class='header'><b>Stale:</b> {esc(rep.stale)}</div>")
         parts.append(f"<p>Command: <code>{esc(m.get('command') or '')}</code><br>Cells {m['cells_done']}/"
                      f"{m['cells_total']}{'' if m.get('complete') else ' (incomplete)'}; updated {esc(m['updated'])}"
                      + (f"<br>Paper setting: {esc(source.get('setting', ''))}" if source else "") + "</p>")

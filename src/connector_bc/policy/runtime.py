@@ -94,14 +94,24 @@ class BCPolicy(nn.Module):
     @torch.inference_mode()
     def select_action(self, obs: dict, info: dict | None = None) -> np.ndarray:
         """One control step: append ``obs`` to the history, return the first action (6,) float32."""
+        self.observe(obs)
+        return clip_finite(self.plan()[0])
+
+    @torch.inference_mode()
+    def observe(self, obs: dict) -> None:
+        """Append one raw observation to the k-step history (without running the network): chunk
+        execution modes observe every step and plan only some (policy/execution.py)."""
         image, wrench = np.asarray(obs["image"]), np.asarray(obs["wrench"], np.float32)
         self._check_obs(image, wrench, ())
         if self._images.device != self.device:  # moved with .to() since the last reset
             self._images, self._wrench = self._images.to(self.device), self._wrench.to(self.device)
         self._images = torch.cat([self._images[1:], self.normalize_images(image)[None]])  # (k, H, W)
         self._wrench = torch.cat([self._wrench[1:], self.normalize_wrench(wrench)[None]])  # (k, 6)
-        chunk = self._run(self._images[None], self._wrench[None])[0]  # (h, 6)
-        return chunk[0].clamp(-1.0, 1.0).cpu().numpy().astype(np.float32)
+
+    @torch.inference_mode()
+    def plan(self) -> np.ndarray:
+        """The unclipped chunk (h, 6) float32 for the current history."""
+        return self._run(self._images[None], self._wrench[None])[0].cpu().numpy().astype(np.float32)
 
     @torch.inference_mode()
     def predict_action_chunk(self, obs_history: dict) -> np.ndarray:
@@ -168,6 +178,13 @@ class BCPolicy(nn.Module):
             return self.network(images, wrench)
         finally:
             self.network.train(was_training)
+
+
+def clip_finite(action: np.ndarray) -> np.ndarray:
+    """Clip to [-1, 1], but hand a non-finite action on as it is: clipping would turn inf into a
+    full-scale push, and the run loop stops a non-finite action (``invalid_action``)."""
+    action = np.asarray(action, dtype=np.float32)
+    return action.clip(-1.0, 1.0) if np.all(np.isfinite(action)) else action
 
 
 def load_policy(path: str | Path, device: torch.device | str = "cpu") -> BCPolicy:

@@ -137,10 +137,13 @@ class URConfig:
                                                       self.selection_vector, strict=True)]
 
     def scale(self, action: np.ndarray) -> np.ndarray:
-        """Normalised action -> wrench (N, N·m), clamped to ``wrench_limit``."""
+        """Normalised action -> wrench (N, N·m), clamped to ``wrench_limit``. A non-finite action is
+        an error, never mapped to a number: the run loop stops it first (``invalid_action``)."""
         wrench = np.asarray(action, dtype=np.float64).reshape(6) * np.asarray(self.max_wrench)
+        if not np.all(np.isfinite(wrench)):
+            raise ValueError(f"URConfig.scale: non-finite action {np.asarray(action).tolist()}")
         limit = np.asarray(self.wrench_limit)
-        return np.clip(np.nan_to_num(wrench, nan=0.0, posinf=0.0, neginf=0.0), -limit, limit)
+        return np.clip(wrench, -limit, limit)
 
     def loop_config(self, spec: object | None = None) -> RunLoopConfig:
         """The run loop's watchdog and limits; with a connector spec, the workspace box too."""

@@ -78,7 +78,7 @@ class _ForceModeLoop(threading.Thread):
                 pose = recv.getActualTCPPose()
                 force = float(np.linalg.norm(recv.getActualTCPForce()[:3]))  # norm: frame-free
                 r._note_force(force)
-                if force > cfg.force_limit:
+                if not math.isfinite(force) or force > cfg.force_limit:  # NaN > limit is False
                     self.tripped = True
                 if self.tripped or time.monotonic() - stamp > cfg.target_timeout:
                     self.stale_cycles += not self.tripped
@@ -144,7 +144,8 @@ class URRobot:
 
     def _note_force(self, force: float) -> None:
         with self._lock:
-            self._peak = max(self._peak, force)
+            # max() drops a NaN that comes second: keep it, so the run loop sees a non-finite peak
+            self._peak = force if not math.isfinite(force) else max(self._peak, force)
 
     def _take_peak(self) -> float:
         with self._lock:

@@ -5,16 +5,8 @@ import os
 # Offscreen rendering without a display: EGL is present here, osmesa is not. Set before mujoco loads.
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-import gymnasium  # noqa: E402
+from connector_bc import ENV_ID, register_env  # noqa: E402
 
-ENV_ID = "connector_bc/ConnectorInsertion-v0"
-
-if ENV_ID not in gymnasium.registry:
-    gymnasium.register(
-        id=ENV_ID,
-        entry_point="connector_bc.sim.env:ConnectorInsertionEnv",
-        max_episode_steps=300,
-        disable_env_checker=True,
-    )
+register_env()  # done by `import connector_bc` already; kept so this module's contract holds
 
 __all__ = ["ENV_ID"]

@@ -1,0 +1,240 @@
+"""Experiments behind the Table IV diagnosis (issue 13): why BC falls short on the small housings.
+
+Each subcommand writes one JSON under --out and prints a table:
+
+    demos STORE...               how long the demos are, how often they back off, and whether the
+                                 lateral / yaw error shrinks between a back-off and the next push
+    failures RUN [--trials 30]   roll a trained run out on its stored test poses and record, per
+                                 failure, the lateral and yaw error while it pushed and stalled
+    probe RUN                    linear probe of the features: R² and RMSE of the relative pose
+    execution RUN --modes ...    success per chunk-execution mode (receding, chunk:N, ensemble)
+
+    MUJOCO_GL=egl .venv/bin/python scripts/diagnose_small_housings.py demos runs/.../D.zarr --out docs/results/table4/diagnosis
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+BACKOFF = -0.05  # normalised push below this: the demonstrator (or policy) is pulling back
+AT_MOUTH = 0.3e-3  # m: a pull-back that starts with the tip this close above the mouth (or below) is a
+# back-off from contact; higher up it is the approach holding its hover height
+
+
+def _segments(mask: np.ndarray) -> list[tuple[int, int]]:
+    """[start, stop) runs of True."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
+    return list(zip(edges[::2], edges[1::2], strict=True))
+
+
+def backoff_stats(actions: np.ndarray, poses: np.ndarray) -> dict:
+    """Back-offs of one episode and the pose error at each back-off's start and at the next push."""
+    segs = [(a, b) for a, b in _segments(actions[:, 2] < BACKOFF) if poses[a, 2] < AT_MOUTH]
+    out = []
+    for start, stop in segs:
+        nxt = stop + int(np.argmax(actions[stop:, 2] > 0.05)) if stop < len(actions) else len(actions) - 1
+        nxt = min(nxt, len(poses) - 1)
+        before, after = poses[start], poses[nxt]
+        out.append({"lateral_before_mm": float(np.hypot(*before[:2]) * 1e3),
+                    "lateral_after_mm": float(np.hypot(*after[:2]) * 1e3),
+                    "yaw_before_deg": float(abs(math.degrees(before[3]))),
+                    "yaw_after_deg": float(abs(math.degrees(after[3])))})
+    return {"backoffs": out}
+
+
+def overshoots(poses: np.ndarray, lateral_band: float = 0.1e-3, yaw_band: float = math.radians(0.2)) -> int:
+    """Sign changes of dx, dy and dyaw beyond a small band before the tip first enters the mouth:
+    how often the approach swings through the target (a well-damped approach crosses at most once)."""
+    entered = np.flatnonzero(poses[:, 2] < 0)
+    poses = poses[: entered[0]] if len(entered) else poses
+    count = 0
+    for axis, band in ((0, lateral_band), (1, lateral_band), (3, yaw_band)):
+        signs = np.sign(poses[:, axis][np.abs(poses[:, axis]) > band])
+        count += int((np.diff(signs) != 0).sum())
+    return count
+
+
+def cmd_demos(args) -> dict:
+    from connector_bc.data.store import DemoStore
+
+    rows = {}
+    for path in args.stores:
+        store = DemoStore.open(path)
+        train = store.split_indices("train")
+        lengths, n_backoff, ratios_lat, ratios_yaw, lat_b, yaw_b, swings = [], [], [], [], [], [], []
+        for e in train:
+            ep = store.episode(int(e), ("action", "privileged_pose"))
+            stats = backoff_stats(ep["action"], ep["privileged_pose"])
+            lengths.append(len(ep["action"]))
+            swings.append(overshoots(ep["privileged_pose"]))
+            n_backoff.append(len(stats["backoffs"]))
+            for b in stats["backoffs"]:
+                lat_b.append(b["lateral_before_mm"])
+                yaw_b.append(b["yaw_before_deg"])
+                ratios_lat.append(b["lateral_after_mm"] / max(b["lateral_before_mm"], 1e-6))
+                ratios_yaw.append(b["yaw_after_deg"] / max(b["yaw_before_deg"], 1e-6))
+        connector = store.attrs.get("connector", "?")
+        rows[connector] = {
+            "store": str(path), "demos": len(train), "steps_mean": float(np.mean(lengths)),
+            "steps_p90": float(np.percentile(lengths, 90)),
+            "overshoots_per_demo": float(np.mean(swings)),
+            "demos_with_backoff_pct": 100.0 * float(np.mean(np.array(n_backoff) > 0)),
+            "backoffs_per_demo": float(np.mean(n_backoff)),
+            "lateral_at_backoff_mm_median": float(np.median(lat_b)) if lat_b else None,
+            "yaw_at_backoff_deg_median": float(np.median(yaw_b)) if yaw_b else None,
+            "lateral_after_over_before_median": float(np.median(ratios_lat)) if ratios_lat else None,
+            "yaw_after_over_before_median": float(np.median(ratios_yaw)) if ratios_yaw else None,
+        }
+    print("| connector | demos | steps mean | p90 | overshoots / demo | demos with a back-off % | back-offs / demo | lateral at back-off (mm) | "
+          "yaw at back-off (deg) | lateral after / before | yaw after / before |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    for c, r in rows.items():
+        print(f"| {c} | {r['demos']} | {r['steps_mean']:.1f} | {r['steps_p90']:.0f} | {r['overshoots_per_demo']:.1f} | {r['demos_with_backoff_pct']:.1f} | "
+              f"{r['backoffs_per_demo']:.2f} | {_f(r['lateral_at_backoff_mm_median'])} | {_f(r['yaw_at_backoff_deg_median'])} | "
+              f"{_f(r['lateral_after_over_before_median'])} | {_f(r['yaw_after_over_before_median'])} |")
+    return rows
+
+
+def _f(v, digits: int = 2) -> str:
+    return "—" if v is None else f"{v:.{digits}f}"
+
+
+def _rollouts(run: Path, trials: int, execution: str = "receding") -> list[dict]:
+    from connector_bc.connectors import load_connector
+    from connector_bc.evaluation.runs import run_dataset
+    from connector_bc.policy.execution import ExecutionConfig, with_execution
+    from connector_bc.policy.runtime import load_policy
+    from connector_bc.rollout import run_episode
+    from connector_bc.sim.env import ConnectorInsertionEnv
+    from connector_bc.sim.robot import SimRobot
+
+    store, record = run_dataset(run)
+    spec = load_connector(record["attrs"]["connector"])
+    setup = record["attrs"]["setup"]
+    policy = load_policy(run)
+    controller = with_execution(policy, ExecutionConfig.parse(execution))
+    env = ConnectorInsertionEnv(spec, setup, image_size=policy.config.image_size)
+    robot = SimRobot(env, seed=0)
+    episodes = []
+    try:
+        for pose in store.start_poses()["test"][:trials]:
+            trace: list[tuple[np.ndarray, np.ndarray]] = []
+            result = run_episode(robot, controller, pose, max_steps=env.max_steps,
+                                 on_step=lambda t, obs, a, info: trace.append(
+                                     (np.asarray(a, float), np.asarray(info["privileged"]["relative_pose"], float))))
+            actions = np.stack([a for a, _ in trace])
+            poses = np.stack([p for _, p in trace])
+            in_mouth = -poses[:, 2] > 0  # below the mouth plane
+            pushing = actions[:, 2] > 0.05
+            episodes.append({
+                "success": bool(result.success), "failure": result.failure, "steps": int(result.steps),
+                "backoffs": len(backoff_stats(actions, poses)["backoffs"]),
+                "pushing_pct": 100.0 * float(pushing.mean()),
+                "final_lateral_mm": float(np.hypot(*poses[-1, :2]) * 1e3),
+                "final_yaw_deg": float(abs(math.degrees(poses[-1, 3]))),
+                "median_lateral_last50_mm": float(np.median(np.hypot(poses[-50:, 0], poses[-50:, 1])) * 1e3),
+                "median_yaw_last50_deg": float(np.median(np.abs(np.degrees(poses[-50:, 3])))),
+                "ever_below_mouth": bool(in_mouth.any()),
+            })
+    finally:
+        env.close()
+    return episodes
+
+
+def cmd_failures(args) -> dict:
+    from connector_bc.connectors import load_connector
+    from connector_bc.evaluation.runs import run_dataset
+
+    out = {}
+    for run in args.runs:
+        _, record = run_dataset(Path(run))
+        spec = load_connector(record["attrs"]["connector"])
+        episodes = _rollouts(Path(run), args.trials)
+        fails = [e for e in episodes if not e["success"]]
+        capture = (spec.socket.chamfer + spec.socket.clearance / 2) * 1e3
+        yaw_tol = math.degrees(spec.socket.clearance / spec.plug.width)
+        summary = {
+            "connector": spec.name, "successes": len(episodes) - len(fails), "trials": len(episodes),
+            "capture_range_mm": capture, "yaw_tolerance_deg_approx": yaw_tol,
+            "failures": {k: sum(e["failure"] == k for e in fails) for k in {e["failure"] for e in fails}},
+            "fail_lateral_last50_mm_median": float(np.median([e["median_lateral_last50_mm"] for e in fails])) if fails else None,
+            "fail_yaw_last50_deg_median": float(np.median([e["median_yaw_last50_deg"] for e in fails])) if fails else None,
+            "fail_lateral_beyond_capture": sum(e["median_lateral_last50_mm"] > capture for e in fails),
+            "fail_yaw_beyond_tolerance": sum(e["median_yaw_last50_deg"] > yaw_tol for e in fails),
+            "fail_backoffs_mean": float(np.mean([e["backoffs"] for e in fails])) if fails else None,
+            "success_backoffs_mean": float(np.mean([e["backoffs"] for e in episodes if e["success"]] or [0])),
+            "episodes": episodes,
+        }
+        out[str(run)] = summary
+        print(f"{run}: {summary['successes']}/{summary['trials']} {summary['failures']}; failures: lateral (last 50 "
+              f"steps, median) {_f(summary['fail_lateral_last50_mm_median'])} mm vs capture {capture:.2f} mm "
+              f"({summary['fail_lateral_beyond_capture']} beyond), yaw {_f(summary['fail_yaw_last50_deg_median'])} deg "
+              f"vs ~{yaw_tol:.2f} ({summary['fail_yaw_beyond_tolerance']} beyond); back-offs per failure "
+              f"{_f(summary['fail_backoffs_mean'], 1)}, per success {summary['success_backoffs_mean']:.1f}")
+    return out
+
+
+def cmd_probe(args) -> dict:
+    from connector_bc.evaluation.probe import POSE_AXES, probe_run
+
+    out = {}
+    for run in args.runs:
+        r = probe_run(run)
+        out[str(run)] = r
+        print(f"{run} ({r['connector']}; capture range {r['capture_range_mm']:.2f} mm; val pose std "
+              + ", ".join(f"{a} {r['pose_std_val'][a]:.2f}" for a in POSE_AXES) + ")")
+        for name, p in r["probes"].items():
+            print(f"  {name:6s} R² " + " ".join(f"{a} {p['r2'][a]:.3f}" for a in POSE_AXES)
+                  + " | RMSE " + " ".join(f"{a} {p['rmse'][a]:.3f}" for a in POSE_AXES))
+        print("  action R² " + " ".join(f"{a} {v:.3f}" for a, v in r["action_r2"].items()))
+    return out
+
+
+def cmd_execution(args) -> dict:
+    out = {}
+    for run in args.runs:
+        out[str(run)] = {}
+        for mode in args.modes.split(","):
+            episodes = _rollouts(Path(run), args.trials, mode)
+            n = sum(e["success"] for e in episodes)
+            fails = [e["failure"] for e in episodes if not e["success"]]
+            out[str(run)][mode] = {"successes": n, "trials": len(episodes),
+                                   "failures": {k: fails.count(k) for k in set(fails)},
+                                   "mean_steps_success": float(np.mean([e["steps"] for e in episodes if e["success"]] or [np.nan]))}
+            print(f"{run} {mode}: {n}/{len(episodes)} {out[str(run)][mode]['failures']}", flush=True)
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--out", type=Path, default=Path("docs/results/table4/diagnosis"))
+    parser.add_argument("--name", default=None, help="output file stem (default: the subcommand)")
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("demos")
+    p.add_argument("stores", nargs="+", type=Path)
+    for name in ("failures", "probe", "execution"):
+        p = sub.add_parser(name)
+        p.add_argument("runs", nargs="+", type=Path)
+        p.add_argument("--trials", type=int, default=30)
+        if name == "execution":
+            p.add_argument("--modes", default="receding,chunk:3,chunk:5,ensemble")
+    args = parser.parse_args(argv)
+    import torch
+
+    torch.set_num_threads(1)
+    result = {"demos": cmd_demos, "failures": cmd_failures, "probe": cmd_probe, "execution": cmd_execution}[args.command](args)
+    args.out.mkdir(parents=True, exist_ok=True)
+    path = args.out / f"{args.name or args.command}.json"
+    path.write_text(json.dumps({"argv": sys.argv, "result": result}, indent=2, default=float) + "\n")
+    print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

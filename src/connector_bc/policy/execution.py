@@ -1,0 +1,107 @@
+"""How a predicted chunk becomes one action per 20 Hz step.
+
+The paper re-plans every step and executes only the first action of each h-step chunk
+(``receding``). ACT (Zhao et al. 2023) averages the actions that earlier chunks predicted for the
+current step (``ensemble``, temporal ensembling), and Diffusion Policy executes several steps of
+a chunk open-loop (``chunk``). Every mode observes every step, so the k-step history stays the
+one the network was trained on.
+
+| mode | per step | parameter |
+|---|---|---|
+| ``receding`` | plan, execute chunk[0] | - |
+| ``chunk`` | plan every ``steps`` steps, execute the chunk's next action in between | ``steps`` (1..h) |
+| ``ensemble`` | plan, execute the weighted mean of every chunk's prediction for this step | ``decay``: weight exp(-decay * i), i = 0 for the oldest prediction (ACT's m = 0.01) |
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from connector_bc.policy.runtime import clip_finite
+
+EXECUTION_MODES = ("receding", "chunk", "ensemble")
+
+
+@dataclass(frozen=True)
+class ExecutionConfig:
+    mode: str = "receding"
+    steps: int = 1
+    """``chunk``: actions executed per plan (1 = receding)."""
+    decay: float = 0.01
+    """``ensemble``: exponential weight per step of age; 0 = a plain mean."""
+
+    def __post_init__(self) -> None:
+        if self.mode not in EXECUTION_MODES:
+            raise ValueError(f"ExecutionConfig.mode = {self.mode!r}: known: {', '.join(EXECUTION_MODES)}")
+        if self.steps < 1:
+            raise ValueError(f"ExecutionConfig.steps = {self.steps}: must be >= 1")
+        if not math.isfinite(self.decay) or self.decay < 0:
+            raise ValueError(f"ExecutionConfig.decay = {self.decay}: must be a finite number >= 0")
+
+    @classmethod
+    def parse(cls, text: str) -> ExecutionConfig:
+        """``receding``, ``chunk:N`` or ``ensemble[:DECAY]`` (the ``--execution`` flag)."""
+        mode, _, arg = text.partition(":")
+        try:
+            if mode == "chunk":
+                return cls(mode, steps=int(arg or 1))
+            if mode == "ensemble":
+                return cls(mode, decay=float(arg) if arg else cls.decay)
+        except ValueError as err:
+            raise ValueError(f"--execution {text!r}: {err}") from None
+        if arg:
+            raise ValueError(f"--execution {text!r}: {mode} takes no argument")
+        return cls(mode)
+
+    def label(self) -> str:
+        return {"receding": "receding", "chunk": f"chunk:{self.steps}", "ensemble": f"ensemble:{self.decay:g}"}[self.mode]
+
+
+class ChunkExecutor:
+    """A Controller around a policy with ``reset()``, ``observe(obs)`` and ``plan() -> (h, 6)``."""
+
+    def __init__(self, policy, config: ExecutionConfig) -> None:
+        horizon = policy.config.horizon
+        if config.mode == "chunk" and config.steps > horizon:
+            raise ValueError(f"--execution chunk:{config.steps}: more steps than the policy's horizon h = {horizon}")
+        self.policy = policy
+        self.config = config
+        self._queue: deque[np.ndarray] = deque()
+        self._chunks: deque[np.ndarray] = deque(maxlen=horizon)  # newest last; chunk j planned j steps ago
+
+    def reset(self) -> None:
+        self.policy.reset()
+        self._queue.clear()
+        self._chunks.clear()
+
+    def select_action(self, obs: dict, info: dict | None = None) -> np.ndarray:
+        self.policy.observe(obs)
+        c = self.config
+        if c.mode == "receding":
+            action = self.policy.plan()[0]
+        elif c.mode == "chunk":
+            if not self._queue:
+                self._queue.extend(self.policy.plan()[: c.steps])
+            action = self._queue.popleft()
+        else:
+            self._chunks.append(self.policy.plan())
+            n = len(self._chunks)
+            # the chunk planned `age` steps ago predicted this step at index `age`
+            preds = np.stack([chunk[n - 1 - i] for i, chunk in enumerate(self._chunks)])  # oldest first
+            weights = np.exp(-c.decay * np.arange(n))
+            action = (weights[:, None] * preds).sum(0) / weights.sum()
+        return clip_finite(action)
+
+
+def with_execution(policy, config: ExecutionConfig | None):
+    """The policy itself for the paper's receding horizon, else a :class:`ChunkExecutor`."""
+    if config is None or config.mode == "receding":
+        return policy
+    return ChunkExecutor(policy, config)
+
+
+__all__ = ["EXECUTION_MODES", "ChunkExecutor", "ExecutionConfig", "with_execution"]

@@ -1,0 +1,84 @@
+"""The human-like demonstrator in the real twin: damped, settles before it pushes, and after a
+jam looks again and re-aligns, with memory of its jams."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from connector_bc.connectors import load_connector
+from connector_bc.demos.expert import APPROACH, BACKOFF, PUSH, HumanLikeExpert, HumanLikeExpertConfig
+from connector_bc.evaluation.runner import random_start_poses
+from connector_bc.rollout import run_episode
+from connector_bc.sim.env import ConnectorInsertionEnv
+from connector_bc.sim.robot import SimRobot
+
+
+def _swings(poses: np.ndarray) -> int:
+    """Sign changes of dx, dy beyond 0.1 mm before the tip enters the mouth."""
+    entered = np.flatnonzero(poses[:, 2] < 0)
+    poses = poses[: entered[0]] if len(entered) else poses
+    return sum(int((np.diff(np.sign(p[np.abs(p) > 1e-4])) != 0).sum()) for p in poses[:, :2].T)
+
+
+def _rollout(connector: str, expert: HumanLikeExpert, poses, on_step=None):
+    spec = load_connector(connector)
+    env = ConnectorInsertionEnv(spec, "positioning", image_size=16)
+    robot = SimRobot(env, seed=0)
+    try:
+        return [run_episode(robot, expert, p, max_steps=300, on_step=on_step) for p in poses]
+    finally:
+        env.close()
+
+
+@pytest.mark.parametrize("connector", ["D", "A"])
+def test_inserts_with_a_damped_approach(connector):
+    spec = load_connector(connector)
+    expert = HumanLikeExpert(spec, seed=3)
+    traces: list[list[np.ndarray]] = []
+    results = []
+    for pose in random_start_poses(spec, 4, seed=11):
+        traces.append([])
+        results += _rollout(connector, expert, [pose], on_step=lambda t, obs, a, info: traces[-1].append(
+            np.asarray(info["privileged"]["relative_pose"])))
+    assert all(r.success for r in results)
+    # The first version swung through the target 9.9 times per D demo on average (issue 13); this
+    # one about once per axis (the wiggle adds a crossing now and then).
+    assert np.mean([_swings(np.stack(t)) for t in traces]) <= 3
+
+
+def test_a_jam_makes_it_back_off_look_again_and_realign():
+    spec = load_connector("D")
+    # A person who misjudges the lateral position by ~1 mm pushes beside the cavity and jams.
+    config = HumanLikeExpertConfig(bias_lateral=1.2e-3, overshoot_probability=0.0)
+    expert = HumanLikeExpert(spec, config, seed=0)
+    phases: list[str] = []
+    bias_norms: list[float] = []
+
+    def record(t, obs, action, info):
+        phases.append(expert.phase)
+        bias_norms.append(float(np.hypot(*expert._bias[:2])))
+
+    results = _rollout("D", expert, [np.array([0.0, 0.0, 0.0, 0.0])], on_step=record)
+    assert expert.jams >= 1
+    first_backoff = phases.index(BACKOFF)
+    assert PUSH in phases[:first_backoff]
+    after = phases[first_backoff:]
+    back_to_approach = after.index(APPROACH)
+    assert back_to_approach > 0  # re-aligns before the next push
+    # it looked again: the perception error shrinks after a jam (refocus 0.5 per jam)
+    assert bias_norms[-1] < bias_norms[0]
+    assert results[0].success
+
+
+def test_never_reads_the_wrench_and_rejects_bad_config():
+    spec = load_connector("D")
+    expert = HumanLikeExpert(spec, seed=0)
+    info = {"privileged": {"relative_pose": np.array([1e-3, 0.0, 2e-3, math.radians(2)])}}
+    action = expert.select_action({"image": None}, info)  # no "wrench": a SpaceMouse has no force feedback
+    assert action.shape == (6,) and np.all(np.isfinite(action))
+    for field, value in (("smoothing", 0.0), ("lead_s", -1.0), ("refocus", 0.0), ("settle_steps", 0)):
+        with pytest.raises(ValueError, match=field):
+            HumanLikeExpertConfig(**{field: value})
