@@ -8,7 +8,10 @@ Each subcommand is a function in a small module, imported only when that subcomm
 from __future__ import annotations
 
 import importlib
+import os
 import sys
+
+DEBUG_ENV = "CONNECTOR_BC_DEBUG"
 
 # name -> (module, function, one-line help). A group (dataset, robot, study) is itself a function
 # that dispatches its own subcommands.
@@ -31,12 +34,32 @@ def _usage() -> str:
     width = max(len(name) for name in COMMANDS)
     lines = ["usage: connector-bc COMMAND [ARGS...]", "", "commands:"]
     lines += [f"  {name:<{width}}  {help_}" for name, (_, _, help_) in COMMANDS.items()]
-    lines += ["", "Run `connector-bc COMMAND --help` for the arguments of one command."]
+    lines += ["", "Run `connector-bc COMMAND --help` for the arguments of one command.",
+              f"--debug (or {DEBUG_ENV}=1) shows the traceback of an error instead of one line."]
     return "\n".join(lines)
+
+
+def _user_errors() -> tuple[type[BaseException], ...]:
+    """What a user's input can cause: a bad value, path, spec, store, checkpoint or resume. Each
+    message already names the file, the field and the value; a traceback would only hide it."""
+    from connector_bc.connectors import SpecError
+    from connector_bc.data.store import StoreError
+
+    errors: list[type[BaseException]] = [ValueError, FileNotFoundError, FileExistsError, NotADirectoryError,
+                                         SpecError, StoreError]
+    try:
+        from connector_bc.policy.checkpoint import CheckpointError
+
+        errors.append(CheckpointError)
+    except ImportError:  # pragma: no cover - torch missing: the command itself will say so
+        pass
+    return tuple(errors)
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
+    debug = os.environ.get(DEBUG_ENV) == "1" or "--debug" in argv
+    argv = [a for a in argv if a != "--debug"]
     if not argv or argv[0] in ("-h", "--help"):
         print(_usage())
         return 0
@@ -46,7 +69,20 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     module_name, func_name, _ = COMMANDS[name]
     func = getattr(importlib.import_module(module_name), func_name)
-    result = func(rest, prog=f"connector-bc {name}")
+    try:
+        result = func(rest, prog=f"connector-bc {name}")
+    except KeyboardInterrupt:
+        if debug:
+            raise
+        print(f"connector-bc {name}: interrupted (what was written so far is kept; most commands take --resume)",
+              file=sys.stderr)
+        return 130
+    except _user_errors() as exc:
+        if debug:
+            raise
+        message = " ".join(str(exc).split()) or type(exc).__name__
+        print(f"connector-bc: error: {message}", file=sys.stderr)
+        return 2
     return int(result or 0)
 
 

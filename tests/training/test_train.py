@@ -135,3 +135,50 @@ def test_collect_takes_the_image_size_from_a_preset(tmp_path):
     assert DemoStore.open(out).image_size == (32, 32)
     assert main(["collect", "--connector", "D", "--demos", "1", "--preset", "tiny", "--image-size", "64",
                  "--out", str(tmp_path / "q.zarr")]) == 2
+
+
+@pytest.fixture(scope="module")
+def other_store(tmp_path_factory):
+    out = tmp_path_factory.mktemp("data") / "other.zarr"
+    assert main(["collect", "--connector", "D", "--demos", "2", "--val", "1", "--test", "1", "--image-size", "32",
+                 "--out", str(out), "--seed", "5"]) == 0
+    return out
+
+
+def test_resume_refuses_other_data_and_other_settings_and_extends(tiny_store, other_store, tmp_path):
+    """Issue 19 #5: `train --data B --lr 0.05 --resume` trained on B with the old lr and rewrote
+    dataset.json to name only B."""
+    from connector_bc.training.trainer import ResumeMismatch
+
+    out = tmp_path / "run"
+    first = train_run(tiny(tiny_store, out), 0, out)
+    assert len(first["epochs"]) == 1
+    with pytest.raises(ResumeMismatch, match="other data"):
+        train_run(tiny(other_store, out, resume=True), 0, out)
+    assert json.loads((out / "dataset.json").read_text())["path"] == str(tiny_store.resolve())  # untouched
+    with pytest.raises(ResumeMismatch, match="lr"):
+        train_run(tiny(tiny_store, out, resume=True, lr=0.05), 0, out)
+    extended = train_run(tiny(tiny_store, out, resume=True, epochs=2), 0, out)  # --resume --epochs 2
+    assert [e["epoch"] for e in extended["epochs"]] == [1, 2]
+    with pytest.raises(ResumeMismatch, match="epochs"):
+        train_run(tiny(tiny_store, out, resume=True, epochs=1), 0, out)
+
+
+@pytest.mark.slow
+def test_a_users_own_connector_runs_end_to_end_from_the_embedded_spec(tmp_path):
+    """Issue 19 #6: a store collected from a user's spec file could be trained, but not evaluated
+    (`unknown connector 'E_x'`): the store and the run now carry the spec itself."""
+    from importlib import resources
+
+    text = (resources.files("connector_bc.connectors") / "specs" / "D.toml").read_text()
+    spec_file = tmp_path / "my.toml"
+    spec_file.write_text(text.replace('name = "D"', 'name = "E_x"'))
+    store, run = tmp_path / "e.zarr", tmp_path / "run"
+    assert main(["collect", "--connector", str(spec_file), "--setup", "positioning", "--demos", "1", "--val", "1",
+                 "--test", "1", "--preset", "tiny", "--out", str(store)]) == 0
+    spec_file.unlink()  # the run must not need the file any more
+    assert main(["train", "--data", str(store), "--out", str(run), "--preset", "tiny", "--trials", "1",
+                 "--no-progress"]) == 0
+    assert main(["evaluate", "--policy", str(run), "--trials", "1"]) == 0
+    assert main(["evaluate", "--policy", str(run), "--trials", "1", "--connector", "D"]) == 2  # another spec
+    assert main(["evaluate", "--policy", str(run), "--trials", "1", "--connector", "D", "--other-connector"]) == 0

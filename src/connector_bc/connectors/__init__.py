@@ -9,8 +9,11 @@ from connector_bc.connectors.spec import (
     SpecError,
     ToleranceSpec,
     available_connectors,
+    connector_from_toml,
     default_setup,
     load_connector,
+    spec_attrs,
+    spec_from_attrs,
 )
 
 __all__ = [
@@ -21,6 +24,9 @@ __all__ = [
     "SpecError",
     "ToleranceSpec",
     "available_connectors",
+    "connector_from_toml",
     "default_setup",
     "load_connector",
+    "spec_attrs",
+    "spec_from_attrs",
 ]

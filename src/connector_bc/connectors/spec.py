@@ -9,6 +9,9 @@ Every error names the file, the field and the value, e.g.
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
+
 import math
 import tomllib
 from dataclasses import dataclass, fields
@@ -85,6 +88,12 @@ class ConnectorSpec:
     tolerance: ToleranceSpec
     friction: float
     source: str  # the file it came from
+    toml: str = dataclasses.field(default="", compare=False, repr=False)
+    """The TOML text it was parsed from: stores and runs embed it, so they are self-contained."""
+
+    @property
+    def sha256(self) -> str:
+        return hashlib.sha256(self.toml.encode()).hexdigest()
 
     @property
     def success_depth(self) -> float:
@@ -184,7 +193,7 @@ def _check_consistency(spec: ConnectorSpec, where: str) -> None:
         raise SpecError(f"{where}: friction = {spec.friction}: must be in (0, 2)")
 
 
-def parse_connector(raw: dict[str, Any], where: str) -> ConnectorSpec:
+def parse_connector(raw: dict[str, Any], where: str, text: str = "") -> ConnectorSpec:
     unknown = sorted(set(raw) - _TOP_LEVEL)
     if unknown:
         raise SpecError(f"{where}: unknown field {unknown[0]!r}; known: {', '.join(sorted(_TOP_LEVEL))}")
@@ -205,6 +214,7 @@ def parse_connector(raw: dict[str, Any], where: str) -> ConnectorSpec:
         tolerance=_parse_section(raw, "tolerance", where),
         friction=float(friction),
         source=where,
+        toml=text,
     )
     _check_consistency(spec, where)
     return spec
@@ -241,8 +251,29 @@ def load_connector(name_or_path: str | Path) -> ConnectorSpec:
                 "(or pass a path to a .toml spec)"
             )
         where, text = f"connectors/specs/{text_path}.toml", resource.read_text()
+    return connector_from_toml(text, where)
+
+
+def connector_from_toml(text: str, where: str) -> ConnectorSpec:
+    """A spec from its TOML text (``where`` names it in errors)."""
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise SpecError(f"{where}: not valid TOML: {err}") from err
-    return parse_connector(raw, where)
+    return parse_connector(raw, where, text)
+
+
+SPEC_ATTR, SPEC_SHA_ATTR = "connector_spec_toml", "connector_spec_sha256"
+
+
+def spec_attrs(spec: ConnectorSpec) -> dict[str, str]:
+    """What a store (and through its record, a run) embeds of its connector."""
+    return {SPEC_ATTR: spec.toml, SPEC_SHA_ATTR: spec.sha256}
+
+
+def spec_from_attrs(attrs: dict[str, Any], where: str) -> ConnectorSpec:
+    """The connector a store or run was made with: its embedded spec, else (stores from before
+    specs were embedded) the shipped spec of its name."""
+    if attrs.get(SPEC_ATTR):
+        return connector_from_toml(attrs[SPEC_ATTR], f"{where} (embedded connector spec)")
+    return load_connector(attrs.get("connector", "car_door"))

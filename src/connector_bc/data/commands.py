@@ -9,7 +9,7 @@ from pathlib import Path
 
 import tyro
 
-_USAGE = "usage: {prog} {{info,validate}} PATH [--json]"
+_USAGE = "usage: {prog} {{info,validate}} PATH [--json] [--deep]"
 
 
 @dataclass
@@ -28,6 +28,8 @@ class ValidateArgs:
 
     path: tyro.conf.Positional[Path]
     """The store directory."""
+    deep: bool = False
+    """Also decode every chunk and compare every episode's checksum (reads the whole store)."""
 
 
 def _fmt_stats(stats: dict[str, float]) -> str:
@@ -74,7 +76,7 @@ def validate(argv: list[str], prog: str) -> int:
     from connector_bc.data.validate import validate_store
 
     args = tyro.cli(ValidateArgs, args=argv, prog=prog)
-    report = validate_store(args.path)
+    report = validate_store(args.path, deep=args.deep)
     for note in report.notes:
         print(f"note: {note}")
     for problem in report.problems:

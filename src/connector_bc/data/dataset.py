@@ -67,7 +67,18 @@ class _Arrays:
 
     def __init__(self, store: DemoStore, names: tuple[str, ...], in_memory: bool) -> None:
         self.in_memory = in_memory
-        self._data = {n: store.step_data(n) if in_memory else store.array(f"data/{n}") for n in names}
+        self._data = {n: self._load(store, n) if in_memory else store.array(f"data/{n}") for n in names}
+
+    @staticmethod
+    def _load(store: DemoStore, name: str) -> np.ndarray:
+        from connector_bc.data.integrity import first_line
+        from connector_bc.data.store import StoreError
+
+        try:
+            return store.step_data(name)
+        except Exception as exc:  # noqa: BLE001 - a damaged chunk: name the array, not a codec's traceback
+            raise StoreError(f"{store.path}/data/{name}: unreadable ({first_line(exc)}); run `connector-bc dataset "
+                             f"validate --deep {store.path}`") from exc
 
     def window(self, name: str, idx: np.ndarray) -> np.ndarray:
         arr = self._data[name]

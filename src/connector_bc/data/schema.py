@@ -21,7 +21,10 @@ from dataclasses import dataclass
 import numpy as np
 
 FORMAT = "connector_bc.demos"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+"""2 adds ``meta/episodes/checksum`` (SHA-256 of the episode's per-step arrays, data/integrity.py).
+A v1 store is read as it is and upgraded in place when opened for appending."""
+MIN_FORMAT_VERSION = 1
 
 # "test" and "policy" mark the episodes of a run log (`connector-bc robot run`): a policy's
 # rollouts on test poses, stored in the same layout so that failures can be replayed
@@ -64,7 +67,14 @@ EPISODE_FIELDS: dict[str, Column] = {
     "steps": Column("int64"),
     "seed": Column("int64", doc="controller seed of the recorded attempt"),
     "attempt": Column("int64", doc="0 for a first try; n after n failed attempts at this pose"),
+    "checksum": Column("str", doc="SHA-256 of the episode's per-step arrays (format >= 2)"),
 }
+V1_EPISODE_FIELDS = {k: v for k, v in EPISODE_FIELDS.items() if k != "checksum"}
+
+
+def episode_fields(version: int) -> dict[str, Column]:
+    """The per-episode fields a store of ``version`` has."""
+    return EPISODE_FIELDS if version >= 2 else V1_EPISODE_FIELDS
 
 # Failed attempts, meta/failed_attempts/<field>. Never training data, always counted.
 FAILED_FIELDS: dict[str, Column] = {

@@ -70,6 +70,9 @@ def read_column(arr: zarr.Array, n: int | None = None) -> np.ndarray:
 
 
 def _append(arr: zarr.Array, values: np.ndarray) -> None:
+    # zarr skips writing a chunk equal to the fill value (all zeros) unless told otherwise, and the
+    # integrity check could not tell such a chunk from a deleted one. The setting is per handle.
+    arr = arr.with_config({"write_empty_chunks": True})
     n = arr.shape[0]
     arr.resize((n + len(values), *arr.shape[1:]))
     arr[n:] = values
@@ -138,15 +141,33 @@ class DemoStore:
             raise StoreError(f"{path} is not a zarr store (no zarr.json)")
         root = zarr.open_group(path, mode="r" if mode == "r" else "r+")
         version = root.attrs.get("format_version")
-        if not isinstance(version, int) or version > schema.FORMAT_VERSION:
+        if not isinstance(version, int) or not schema.MIN_FORMAT_VERSION <= version <= schema.FORMAT_VERSION:
             raise StoreError(
-                f"{path}: format_version {version!r} is not readable by this version "
-                f"(supports <= {schema.FORMAT_VERSION})"
+                f"{path}/zarr.json: attrs.format_version = {version!r} is not readable by this version "
+                f"(supports {schema.MIN_FORMAT_VERSION}..{schema.FORMAT_VERSION})"
             )
         store = cls(root, path, writable=mode == "a")
         if mode == "a":
             store.truncate_uncommitted()
+            if version < 2:
+                store._upgrade_to_v2()
         return store
+
+    def _upgrade_to_v2(self) -> None:
+        """Add the per-episode checksums of a v1 store (from its data as it is now)."""
+        from connector_bc.data.integrity import episode_checksum
+
+        episodes = self._root["meta/episodes"]
+        if "checksum" not in episodes:
+            _create(episodes, "checksum", schema.EPISODE_FIELDS["checksum"], (), schema.META_CHUNK)
+            sums = [episode_checksum(self.episode(i)) for i in range(self.n_episodes)]
+            if sums:
+                _append(episodes["checksum"], np.asarray(sums, dtype=schema.EPISODE_FIELDS["checksum"].np_dtype()))
+        self._root.attrs["format_version"] = 2
+
+    @property
+    def format_version(self) -> int:
+        return int(self._root.attrs["format_version"])
 
     # -- properties ---------------------------------------------------------------------------
     @property
@@ -195,10 +216,12 @@ class DemoStore:
             if value.shape != (steps, *trailing):
                 raise ValueError(f"data[{key!r}] has shape {value.shape}, expected {(steps, *trailing)}")
             arrays[key] = value
+        from connector_bc.data.integrity import episode_checksum
+
         for key, value in arrays.items():
             _append(self._root[f"data/{key}"], value)
-        row = {**asdict(meta), "steps": steps}
-        self._append_row("meta/episodes", schema.EPISODE_FIELDS, row)
+        row = {**asdict(meta), "steps": steps, "checksum": episode_checksum(arrays)}
+        self._append_row("meta/episodes", schema.episode_fields(self.format_version), row)
         end = self.n_steps + steps
         _append(self._root["meta/episode_ends"], np.array([end], dtype=np.int64))  # the commit
         self._ends = np.append(self._ends, end)
@@ -241,7 +264,7 @@ class DemoStore:
 
         for key in schema.STEP_KEYS:
             cut(f"data/{key}", self.n_steps)
-        for name in schema.EPISODE_FIELDS:
+        for name in schema.episode_fields(self.format_version):
             cut(f"meta/episodes/{name}", self.n_episodes)
         n_failed = self._root[f"meta/failed_attempts/{schema.FAILED_COMMIT}"].shape[0]
         for name in schema.FAILED_FIELDS:
@@ -271,7 +294,8 @@ class DemoStore:
     def episodes_table(self) -> dict[str, np.ndarray]:
         """meta/episodes/<field> for the committed episodes."""
         n = self.n_episodes
-        return {name: read_column(self._root[f"meta/episodes/{name}"], n) for name in schema.EPISODE_FIELDS}
+        return {name: read_column(self._root[f"meta/episodes/{name}"], n)
+                for name in schema.episode_fields(self.format_version)}
 
     def failed_table(self) -> dict[str, np.ndarray]:
         n = self._root[f"meta/failed_attempts/{schema.FAILED_COMMIT}"].shape[0]

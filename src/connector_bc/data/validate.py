@@ -73,18 +73,27 @@ def _check_table(report: Report, group, prefix: str, fields, n_rows: int | None)
     return n_rows
 
 
-def validate_store(path: str | Path) -> Report:
-    """Check a store without modifying it."""
+def validate_store(path: str | Path, deep: bool = False) -> Report:
+    """Check a store without modifying it: the schema, every chunk's presence on disk, and with
+    ``deep`` every chunk decoded and every episode's checksum (data/integrity.py)."""
     path = Path(path)
     report = Report(path)
+    try:
+        _validate(path, report, deep)
+    except Exception as exc:  # noqa: BLE001 - a damaged chunk of the metadata: one line, never a traceback
+        report.problems.append(f"{path}: unreadable ({type(exc).__name__}: {str(exc).strip().splitlines()[0][:200]})")
+    return report
+
+
+def _validate(path: Path, report: Report, deep: bool) -> None:
     if not (path / "zarr.json").exists():
         report.problems.append(f"{path}: not a zarr store (no zarr.json)")
-        return report
+        return
     try:
         root = zarr.open_group(path, mode="r")
     except Exception as exc:  # a corrupted zarr.json, a v2 store, ...
         report.problems.append(f"{path}: cannot open as a zarr v3 group: {exc}")
-        return report
+        return
 
     attrs = dict(root.attrs)
     version = attrs.get("format_version")
@@ -96,6 +105,12 @@ def validate_store(path: str | Path) -> Report:
         report.problems.append(
             f"attrs.format_version: {version} is newer than this version supports ({schema.FORMAT_VERSION})"
         )
+    elif version < schema.MIN_FORMAT_VERSION:
+        report.problems.append(f"attrs.format_version: {version} is not a version of this format "
+                               f"(versions {schema.MIN_FORMAT_VERSION}..{schema.FORMAT_VERSION})")
+    elif version < 2:
+        report.notes.append(f"format v{version}: no per-episode checksums (opening the store for appending "
+                            "adds them)")
     image_size = attrs.get("image_size")
     if not (isinstance(image_size, list) and len(image_size) == 2 and all(isinstance(v, int) and v > 0 for v in image_size)):
         report.problems.append(f"attrs.image_size: {image_size!r}, expected [H, W] of positive integers")
@@ -124,6 +139,14 @@ def validate_store(path: str | Path) -> Report:
     n_steps = int(ends[-1]) if ends is not None and len(ends) else 0
     n_episodes = len(ends) if ends is not None else 0
 
+    # every chunk of every committed row on disk (before any value is read: a missing chunk reads as zeros)
+    from connector_bc.data.integrity import first_line, deep_check, fast_check
+
+    missing: dict[str, str] = {}
+    if ends is not None and all(g in root for g in ("meta/episodes", "meta/failed_attempts")):
+        missing = fast_check(path, root, n_steps, n_episodes)
+        report.problems += list(missing.values())
+
     # data/<key>
     for key, col in schema.STEP_KEYS.items():
         name = f"data/{key}"
@@ -142,8 +165,13 @@ def validate_store(path: str | Path) -> Report:
             )
         elif arr.shape[0] > n_steps:
             report.notes.append(f"{name}: {arr.shape[0] - n_steps} uncommitted step(s) beyond {n_steps} (ignored)")
-        if shape_ok and key in ("wrench", "action", "time") and n_steps and arr.shape[0] >= n_steps:
-            values = np.asarray(arr[:n_steps])
+        if shape_ok and name not in missing and key in ("wrench", "action", "time") and n_steps and arr.shape[0] >= n_steps:
+            try:
+                values = np.asarray(arr[:n_steps])
+            except Exception as exc:  # noqa: BLE001 - a truncated or corrupted chunk
+                report.problems.append(f"{name}: unreadable chunk ({first_line(exc)}); "
+                                       "`dataset validate --deep` names the rows")
+                continue
             nonfinite = int(np.size(values) - np.count_nonzero(np.isfinite(values)))
             if nonfinite:
                 report.problems.append(f"{name}: {nonfinite} non-finite value(s)")
@@ -153,7 +181,8 @@ def validate_store(path: str | Path) -> Report:
     # meta/episodes/*
     meta = root.get("meta")
     episodes = meta.get("episodes") if meta is not None else None
-    _check_table(report, episodes, "meta/episodes", schema.EPISODE_FIELDS, n_episodes)
+    fields = schema.episode_fields(version if isinstance(version, int) else schema.FORMAT_VERSION)
+    _check_table(report, episodes, "meta/episodes", fields, n_episodes)
     if episodes is not None and ends is not None and "steps" in episodes and episodes["steps"].shape[0] >= n_episodes:
         steps = np.asarray(episodes["steps"][:n_episodes])
         lengths = np.diff(ends, prepend=0)
@@ -181,4 +210,10 @@ def validate_store(path: str | Path) -> Report:
                 report.problems.append(f"meta/start_poses/{name}: missing")
             elif poses[name].ndim != 2 or poses[name].shape[1] != 4:
                 report.problems.append(f"meta/start_poses/{name}: shape {tuple(poses[name].shape)}, expected (n, 4)")
-    return report
+    if deep and not missing and ends is not None and episodes is not None:
+        checksums = None
+        if "checksum" in episodes and episodes["checksum"].shape[0] >= n_episodes:
+            checksums = read_column(episodes["checksum"], n_episodes)
+        report.problems += deep_check(root, ends, checksums)
+        if checksums is None:
+            report.notes.append("deep: chunks decoded; no checksums to compare (format v1)")

@@ -53,6 +53,16 @@ class CollectArgs:
     max_attempts: int = 3
     """Attempts per start pose (retries use a new expert seed) before the pose is given up."""
 
+    def check(self) -> CollectArgs:
+        """Refuse bad values before anything is created (an empty store left behind is lost work).
+        Called after parsing: tyro would box a ``__post_init__`` error in many lines."""
+        at_least = {"max_attempts": 1, "demos": 1, "val": 0, "test": 0, "rotations_per_cell": 1, "image_size": 16}
+        for name, low in at_least.items():
+            value = getattr(self, name)
+            if value is not None and value < low:
+                raise ValueError(f"--{name.replace('_', '-')} {value}: must be >= {low}")
+        return self
+
 
 def _planner_config(args: CollectArgs):
     from connector_bc.demos.planner import PlannerConfig, parse_grid
@@ -86,6 +96,7 @@ def make_expert(env: Any, seed: int):
 
 
 def _open_store(args: CollectArgs, planner_cfg, spec: Any, setup: str):
+    from connector_bc.connectors import spec_attrs
     from connector_bc.data.store import DemoStore
     from connector_bc.demos.planner import PlannerConfig, plan_start_poses
 
@@ -110,7 +121,8 @@ def _open_store(args: CollectArgs, planner_cfg, spec: Any, setup: str):
     store = DemoStore.create(
         args.out,
         image_size=(args.image_size, args.image_size),
-        attrs={"connector": spec.name, "setup": setup, "control_hz": 20, "teleop": args.teleop, "seed": args.seed},
+        attrs={"connector": spec.name, "setup": setup, "control_hz": 20, "teleop": args.teleop, "seed": args.seed,
+               **spec_attrs(spec)},
     )
     poses = plan_start_poses(spec, planner_cfg)
     store.set_start_poses(poses.as_dict(), planner_cfg.to_dict())
@@ -129,7 +141,7 @@ def _resolve_image_size(args: CollectArgs) -> int:
 
 
 def collect(argv: list[str], prog: str) -> int:
-    args = tyro.cli(CollectArgs, args=argv, prog=prog)
+    args = tyro.cli(CollectArgs, args=argv, prog=prog).check()
     try:
         args.image_size = _resolve_image_size(args)
     except ValueError as exc:

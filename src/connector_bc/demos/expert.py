@@ -8,7 +8,8 @@ person at the puck does:
 | behaviour | parameter | default |
 |---|---|---|
 | reaction lag: acts on the pose it saw a while ago | ``lag_steps`` | 3 steps (150 ms) |
-| perception error: a per-episode bias and per-step jitter | ``bias_lateral``, ``jitter_lateral``, ``bias_yaw``, ``jitter_yaw`` | 0.08 mm, 0.05 mm, 0.25°, 0.1° (σ) |
+| perception error: a per-episode bias and per-step jitter | ``bias_lateral``, ``jitter_lateral`` | 0.08 mm, 0.05 mm (σ) |
+| yaw is judged from how far the plug's corners are off, so its error follows from the lateral one and the plug's half-width | ``yaw_from_corners`` | on: σ_yaw = atan(σ_lateral / (W/2)), 1.1° bias on D's 8 mm plug, 0.23° on the 40 mm car door |
 | saturated deflection: rarely pushes the puck to its stop | ``max_deflection`` | 0.45 of full scale (4.5 N, 0.45 N·m) |
 | smoothed deflection: hand + puck dynamics, a first-order lag | ``smoothing`` | 0.3 per step |
 | a gain a person can hold with that lag (crossover model, below) | ``lateral_saturation``, ``yaw_saturation``, ``axial_saturation`` | 8 mm, 6°, 8 mm of error for full deflection |
@@ -17,8 +18,9 @@ person at the puck does:
 | waits until the plug is over the mouth and still before pushing | ``align_lateral``, ``align_yaw``, ``settle_steps``, ``settle_speed`` | 0.3 of the chamfer, 1°, 3 steps under 1.5 mm/s |
 | stops pushing and re-aligns when the plug slides off the mouth | ``abort_lateral`` | 1.0 of the chamfer |
 | wiggle: a sinusoid overlaid on the output | ``wiggle_force``, ``wiggle_torque``, ``wiggle_hz`` | 0.06, 0.06, 1.5 Hz |
-| backs off when it sees the push stall (no wrench: a SpaceMouse has no force feedback) | ``jam_steps``, ``jam_progress``, ``backoff_steps`` | < 0.1 mm of progress for 10 steps of pushing; up to 8 steps back, to the hover height |
-| then looks again and re-aligns, with memory of the jams | ``refocus``, ``search_step`` | the perception bias shrinks ×0.5 per jam; from the 2nd jam on the aim steps around the believed centre by 0.5 of the clearance per jam |
+| sees the push stall (no wrench: a SpaceMouse has no force feedback) | ``jam_steps``, ``jam_progress`` | < 0.1 mm of progress for 10 steps of pushing |
+| then twists it back and forth, wider each time, pushing lightly, while it looks again | ``twist_steps``, ``twist_torque``, ``twist_period_steps``, ``twist_push`` | up to 40 steps, 0.15 → 0.3 N·m, a 16-step period, 2.5 N |
+| if the twist does not drop it in: backs off, re-aligns, with memory of the jams | ``backoff_steps``, ``refocus``, ``search_step`` | up to 8 steps back, to the hover height; the perception bias shrinks ×0.5 per jam; from the 2nd jam on the aim steps around the believed centre by 0.5 of the clearance per jam |
 
 **Why these gains.** The plant is an integrator (the force controller turns a target force into a
 speed: 20 mm/s at full scale), seen through 150 ms of lag and the 0.14 s smoothing of the hand.
@@ -53,8 +55,11 @@ class HumanLikeExpertConfig:
     lag_steps: int = 3
     bias_lateral: float = 0.08e-3
     jitter_lateral: float = 0.05e-3
+    yaw_from_corners: bool = True
     bias_yaw: float = math.radians(0.25)
+    """Used only without ``yaw_from_corners``."""
     jitter_yaw: float = math.radians(0.1)
+    """Used only without ``yaw_from_corners``."""
     max_deflection: float = 0.45
     smoothing: float = 0.3
     lateral_saturation: float = 8.0e-3
@@ -75,6 +80,10 @@ class HumanLikeExpertConfig:
     wiggle_hz: float = 1.5
     jam_steps: int = 10
     jam_progress: float = 0.1e-3
+    twist_steps: int = 40
+    twist_torque: float = 0.15
+    twist_period_steps: int = 16
+    twist_push: float = 0.25
     backoff_steps: int = 8
     refocus: float = 0.5
     search_step: float = 0.5  # fraction of the clearance
@@ -94,13 +103,14 @@ class HumanLikeExpertConfig:
             raise ValueError(f"HumanLikeExpertConfig.settle_steps = {self.settle_steps}: must be >= 1")
 
 
-APPROACH, PUSH, BACKOFF = "approach", "push", "backoff"
+APPROACH, PUSH, TWIST, BACKOFF = "approach", "push", "twist", "backoff"
 
 
 class HumanLikeExpert:
     """Controller protocol: ``reset()`` and ``select_action(obs, info)``; reads ``info["privileged"]``.
 
-    ``phase`` (approach, push, backoff) and ``jams`` are public, for tests and analysis.
+    ``phase`` (approach, push, twist, backoff), ``twists`` and ``jams`` (twists that did not drop it
+    in) are public, for tests and analysis.
     """
 
     def __init__(self, spec: ConnectorSpec, config: HumanLikeExpertConfig | None = None, seed: int = 0,
@@ -128,19 +138,31 @@ class HumanLikeExpert:
         self.phase = APPROACH
         self._settled = 0
         self._backoff = 0
+        self._twist = 0
+        self._twist_sign = 1.0
         self._best_depth = -np.inf
         self._stalled = 0
         self._aim = np.zeros(2)  # lateral offset of the aim point from the believed centre (search)
         self.jams = 0
+        self.twists = 0
+
+    def _yaw_sigmas(self) -> tuple[float, float]:
+        """(bias, jitter) of the perceived yaw, rad."""
+        c = self.config
+        if not c.yaw_from_corners:
+            return c.bias_yaw, c.jitter_yaw
+        half = self.spec.plug.width / 2  # a corner moves half the width times the yaw
+        return math.atan(c.bias_lateral / half), math.atan(c.jitter_lateral / half)
 
     def _draw_bias(self) -> None:
         c, s = self.config, self._bias_scale
-        self._bias = np.array([*self.rng.normal(0, s * c.bias_lateral, 2), 0.0, self.rng.normal(0, s * c.bias_yaw)])
+        yaw_bias = self._yaw_sigmas()[0]
+        self._bias = np.array([*self.rng.normal(0, s * c.bias_lateral, 2), 0.0, self.rng.normal(0, s * yaw_bias)])
 
     def _perceive(self, true_pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(pose, velocity) as the person saw them ``lag_steps`` ago."""
         c = self.config
-        jitter = np.array([*self.rng.normal(0, c.jitter_lateral, 2), 0.0, self.rng.normal(0, c.jitter_yaw)])
+        jitter = np.array([*self.rng.normal(0, c.jitter_lateral, 2), 0.0, self.rng.normal(0, self._yaw_sigmas()[1])])
         self._seen.append(np.asarray(true_pose, dtype=float) + self._bias + jitter)
         i = max(0, len(self._seen) - 1 - c.lag_steps)  # the frame of lag_steps ago
         if i >= 1:
@@ -193,6 +215,13 @@ class HumanLikeExpert:
                 self.phase, self._best_depth, self._stalled = PUSH, -np.inf, 0
         elif self.phase == PUSH and not in_mouth and lateral > c.abort_lateral * chamfer:
             self.phase, self._settled = APPROACH, 0  # it slid off the mouth: stop, re-align
+        elif self.phase == TWIST:
+            self._twist += 1
+            if depth > self._best_depth + c.jam_progress:  # it dropped in: push it home
+                self.phase, self._best_depth, self._stalled = PUSH, depth, 0
+            elif self._twist >= c.twist_steps:  # no luck: lift, look again, re-align
+                self.phase, self._backoff = BACKOFF, c.backoff_steps
+                self._after_jam()
         elif self.phase == BACKOFF:
             self._backoff -= 1
             if self._backoff <= 0 or dz > c.hover:
@@ -206,10 +235,18 @@ class HumanLikeExpert:
             else:
                 self._stalled += 1
             if self._stalled >= c.jam_steps and not depth > 0.8 * self.spec.socket.depth:
-                self.phase, self._backoff = BACKOFF, c.backoff_steps
-                self._after_jam()
+                # it stopped: twist it, first the way the yaw looks off (memory: the other way next time)
+                self.phase, self._twist = TWIST, 0
+                self.twists += 1
+                self._twist_sign = -float(np.sign(dyaw) or 1.0) * (1.0 if self.jams % 2 == 0 else -1.0)
             fx, fy = 0.5 * fx, 0.5 * fy  # pressing on a wall only adds friction
-        if self.phase == BACKOFF:
+        if self.phase == TWIST:
+            push = c.twist_push
+            grow = 1.0 + self._twist / max(c.twist_steps, 1)  # wider each swing
+            swing = math.sin(2 * math.pi * self._twist / c.twist_period_steps)
+            yaw_t = self._twist_sign * c.twist_torque * grow * (0.5 + swing)
+            fx, fy = 0.5 * fx, 0.5 * fy
+        elif self.phase == BACKOFF:
             push = -0.5
         elif self.phase == APPROACH:
             push = float(np.clip((dz - c.hover + lead * velocity[2]) / c.axial_saturation, -1, 1))

@@ -16,8 +16,11 @@ class EvaluateArgs:
 
     policy: str = "expert"
     """expert | blind | stride | spiral | stride-tuned | PATH to a training run (or a `train --seeds` folder)."""
-    connector: str = "car_door"
-    """A shipped connector name (see `connector-bc connectors`) or a path to a .toml spec."""
+    connector: str | None = None
+    """A shipped connector name (see `connector-bc connectors`) or a path to a .toml spec. Default:
+    car_door; for a trained run, the spec embedded in the run."""
+    other_connector: bool = False
+    """Evaluate a trained run on a --connector whose spec differs from the one it was trained on."""
     setup: Literal["car_door", "positioning"] | None = None
     """Default: car_door for the car-door connector, positioning for A-D."""
     trials: int = 30
@@ -55,7 +58,7 @@ def evaluate(argv: list[str], prog: str) -> int:
 
     if is_run_path(args.policy):
         return _evaluate_runs(args, prog)
-    spec = load_connector(args.connector)
+    spec = load_connector(args.connector or "car_door")
     setup = args.setup or default_setup(spec.name)
     factory = controller_factory(args.policy, setup)
     image_size = args.image_size or getattr(factory, "image_size", None) or 64
@@ -72,13 +75,32 @@ def evaluate(argv: list[str], prog: str) -> int:
     return 0
 
 
+def _checked_connector(policy: Path, connector: str, allow_other: bool):
+    """--connector for a trained run: the same spec it embeds, or --other-connector."""
+    from connector_bc.connectors import load_connector, spec_from_attrs
+    from connector_bc.evaluation.runs import seed_runs
+    from connector_bc.training.trainer import DATASET_FILE
+
+    spec = load_connector(connector)
+    record_path = seed_runs(policy)[0] / DATASET_FILE
+    trained = spec_from_attrs(json.loads(record_path.read_text())["attrs"], str(record_path))
+    if trained.sha256 != spec.sha256 and not allow_other:
+        raise ValueError(f"--connector {connector}: spec {spec.source} (sha256 {spec.sha256[:12]}) differs from the one "
+                         f"{policy} was trained on ({trained.name}, sha256 {trained.sha256[:12]}, embedded in "
+                         f"{record_path}); pass --other-connector to evaluate it there anyway")
+    return spec
+
+
 def _evaluate_runs(args: EvaluateArgs, prog: str) -> int:
     """A trained run (or a `train --seeds` folder): the run's connector and setup, its dataset's
     stored test poses unless --seed is given, and mu_SR / sigma_SR over seeds."""
     from connector_bc.evaluation.report import console, print_run_table
     from connector_bc.evaluation.runs import evaluate_runs
 
-    result = evaluate_runs(Path(args.policy), args.trials, args.seed, args.video_dir)
+    spec = None
+    if args.connector is not None:
+        spec = _checked_connector(Path(args.policy), args.connector, args.other_connector)
+    result = evaluate_runs(Path(args.policy), args.trials, args.seed, args.video_dir, spec=spec)
     print_run_table(result, f"evaluate {args.policy}: {args.trials} trials per seed ({result['poses']})")
     if args.video_dir:
         console().print(f"videos: {args.video_dir}")

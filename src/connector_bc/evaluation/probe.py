@@ -81,13 +81,13 @@ def _features(policy, store, split: str, max_samples: int, seed: int) -> dict[st
 
 def probe_run(run: str | Path, *, max_samples: int = 4000, alpha: float = 1e-3, seed: int = 0) -> dict[str, Any]:
     """Probe one training run on its own dataset (module docstring). Returns a JSON-able dict."""
-    from connector_bc.connectors import load_connector
+    from connector_bc.connectors import spec_from_attrs
     from connector_bc.evaluation.runs import run_dataset
     from connector_bc.policy.runtime import load_policy
 
     store, record = run_dataset(Path(run))
     policy = load_policy(run)
-    spec = load_connector(record["attrs"].get("connector", "car_door"))
+    spec = spec_from_attrs(record["attrs"], str(run))
     train = _features(policy, store, "train", max_samples, seed)
     val = _features(policy, store, "val", max_samples, seed)
     scale = np.array([1e3, 1e3, 1e3, math.degrees(1.0)])  # m, m, m, rad -> mm, mm, mm, deg

@@ -7,7 +7,13 @@ from typing import Any
 from rich.console import Console
 from rich.table import Table
 
-from connector_bc.evaluation.runner import FAILURE_MODES
+from connector_bc.evaluation.runner import ENV_FAILURES, FAILURE_MODES
+
+
+def failure_columns(rows: list[dict[str, Any]]) -> list[str]:
+    """The env's failure modes always; a run-loop stop reason (or ``other``) only where some row has
+    one, so the table stays readable. Every trial still falls in exactly one column."""
+    return [m for m in FAILURE_MODES if m in ENV_FAILURES or any(r["failures"].get(m, 0) for r in rows)]
 
 
 def summary_table(rows: list[dict[str, Any]], title: str) -> Table:
@@ -15,7 +21,8 @@ def summary_table(rows: list[dict[str, Any]], title: str) -> Table:
     table = Table(title=title)
     for col in ("policy", "connector", "setup"):
         table.add_column(col)
-    for col in ("success", "SR %", "mean steps (succ.)", *FAILURE_MODES, "max pen. mm"):
+    modes = failure_columns(rows)
+    for col in ("success", "SR %", "mean steps (succ.)", *modes, "max pen. mm"):
         table.add_column(col, justify="right")
     for r in rows:
         steps = r.get("mean_steps_success")
@@ -23,7 +30,7 @@ def summary_table(rows: list[dict[str, Any]], title: str) -> Table:
             str(r.get("policy", "")), str(r.get("connector", "")), str(r.get("setup", "")),
             f"{r['successes']}/{r['trials']}", f"{100 * r['success_rate']:.1f}",
             "-" if steps is None else f"{steps:.1f}",
-            *(str(r["failures"][m]) for m in FAILURE_MODES),
+            *(str(r["failures"].get(m, 0)) for m in modes),
             f"{r.get('max_penetration_mm', float('nan')):.3f}",
         )
     return table
@@ -42,14 +49,15 @@ def print_table(rows: list[dict[str, Any]], title: str) -> None:
 def print_run_table(result: dict[str, Any], title: str) -> None:
     """Per-seed rows and the paper's mu_SR / sigma_SR over seeds."""
     table = Table(title=title)
-    for col in ("run", "success", "SR %", "mean steps (succ.)", "t_bc / t_demo", *FAILURE_MODES):
+    modes = failure_columns([*result.get("per_seed", []), result] if "failures" in result else result.get("per_seed", []))
+    for col in ("run", "success", "SR %", "mean steps (succ.)", "t_bc / t_demo", *modes):
         table.add_column(col, justify="right" if col != "run" else "left")
 
     def row(name: str, r: dict[str, Any], rate: str) -> None:
         steps, ratio = r.get("mean_steps_success"), r.get("time_ratio_vs_demonstrations")
         table.add_row(name, f"{r['successes']}/{r['trials']}", rate,
                       "-" if steps is None else f"{steps:.1f}", "-" if ratio is None else f"{ratio:.3f}",
-                      *(str(r["failures"].get(m, 0)) for m in FAILURE_MODES))
+                      *(str(r["failures"].get(m, 0)) for m in modes))
 
     for r in result.get("per_seed", []):
         row(r["run"], r, f"{100 * r['success_rate']:.1f}")

@@ -35,13 +35,15 @@ def run_dataset(run: Path):
 
 
 def evaluate_run(run: Path, trials: int, seed: int | None = None, video_dir: Path | None = None,
-                 progress: bool = True) -> dict[str, Any]:
-    from connector_bc.connectors import load_connector
+                 progress: bool = True, spec=None) -> dict[str, Any]:
+    """``spec``: evaluate on this connector instead of the one embedded in the run (the caller
+    checked that it is meant)."""
+    from connector_bc.connectors import spec_from_attrs
     from connector_bc.evaluation.runner import evaluate_controller, random_start_poses
     from connector_bc.policy.runtime import load_policy
 
     store, record = run_dataset(run)
-    spec = load_connector(record["attrs"].get("connector", "car_door"))
+    spec = spec or spec_from_attrs(record["attrs"], f"{run}/{DATASET_FILE}")
     setup = record["attrs"].get("setup", "car_door")
     if seed is None:
         poses = store.start_poses()["test"]
@@ -89,11 +91,11 @@ def aggregate(per_seed: list[dict[str, Any]]) -> dict[str, Any]:
 
 
 def evaluate_runs(path: Path, trials: int, seed: int | None = None, video_dir: Path | None = None,
-                  progress: bool = True) -> dict[str, Any]:
+                  progress: bool = True, spec=None) -> dict[str, Any]:
     runs = seed_runs(path)
     per_seed = []
     for run in runs:
         vdir = None if video_dir is None else Path(video_dir) / (run.name if len(runs) > 1 else "")
-        per_seed.append(evaluate_run(run, trials, seed, vdir, progress))
+        per_seed.append(evaluate_run(run, trials, seed, vdir, progress, spec=spec))
     return {"policy": str(path), "connector": per_seed[0]["connector"], "setup": per_seed[0]["setup"],
             "poses": per_seed[0]["poses"], **aggregate(per_seed), "per_seed": per_seed}

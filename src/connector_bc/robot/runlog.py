@@ -35,7 +35,7 @@ import numpy as np
 import zarr
 
 from connector_bc.data import schema
-from connector_bc.data.store import DemoStore
+from connector_bc.data.store import DemoStore, _append
 from connector_bc.rollout import EpisodeResult, StepRecord
 
 LOG_KEYS: dict[str, tuple[str, tuple[int, ...]]] = {
@@ -98,10 +98,6 @@ class EpisodeBuffer:
         }
 
 
-def _append(arr: zarr.Array, values: np.ndarray) -> None:
-    n = arr.shape[0]
-    arr.resize((n + len(values), *arr.shape[1:]))
-    arr[n:] = values
 
 
 class RunLog:
@@ -125,8 +121,11 @@ class RunLog:
         """Append one episode (``result`` None: it ended in an exception, give ``failure``)."""
         if not len(buffer):
             return
+        from connector_bc.data.integrity import episode_checksum
+
         root = self._root
-        for key, value in buffer.data().items():
+        data = buffer.data()
+        for key, value in data.items():
             _append(root[f"data/{key}"], value)
         for key, value in buffer.log().items():
             _append(root[f"log/{key}"], value)
@@ -134,7 +133,7 @@ class RunLog:
         row = {
             "connector": connector, "setup": setup, "source": "policy", "split": "test", "pose_index": pose_index,
             "start_pose": np.asarray(start_pose, np.float64).reshape(4), "success": bool(result and result.success),
-            "steps": len(buffer), "seed": 0, "attempt": 0,
+            "steps": len(buffer), "seed": 0, "attempt": 0, "checksum": episode_checksum(data),
         }  # fmt: skip
         for name, col in schema.EPISODE_FIELDS.items():
             _append(root[f"meta/episodes/{name}"], np.asarray([row[name]], dtype=col.np_dtype()).reshape(1, *col.trailing))

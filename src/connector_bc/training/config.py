@@ -57,6 +57,19 @@ class TrainConfig:
     """After training: J test trials on the dataset's stored test poses (0 = skip evaluation)."""
     progress: bool = True
 
+    def check(self) -> TrainConfig:
+        """Refuse every bad value, naming its flag (a silent skip or clamp hides it). Called after
+        parsing, not in ``__post_init__``: tyro would wrap the message in a multi-line box."""
+        at_least = {"epochs": 1, "batch_size": 1, "history": 1, "horizon": 1, "max_demos": 1, "threads": 1,
+                    "trials": 0}
+        for name, low in at_least.items():
+            value = getattr(self, name)
+            if value is not None and value < low:
+                raise ValueError(f"--{name.replace('_', '-')} {value}: must be >= {low}")
+        if self.lr is not None and not self.lr > 0:
+            raise ValueError(f"--lr {self.lr}: must be > 0")
+        return self
+
     def seed_list(self) -> list[int]:
         if self.seeds is None:
             return [self.seed]

@@ -50,6 +50,55 @@ def dataset_record(store) -> dict[str, Any]:
     }
 
 
+class ResumeMismatch(ValueError):
+    """``--resume`` of a run with other data or other settings than it was started with."""
+
+
+# Settings a resume may change: how the run is executed, not what it learns. ``epochs`` may grow
+# (extending a finished run), never shrink below what is done.
+RESUMABLE_CHANGES = frozenset({"resume", "progress", "threads", "device", "trials", "epochs", "out", "seeds"})
+
+
+def check_resume(out: Path, record: dict[str, Any], cfg, config, done_epochs: int) -> None:
+    """Refuse a resume on another dataset (by its ``episode_ends`` hash) or with another config; the
+    message names the differing field and both values."""
+    saved_record = json.loads((out / DATASET_FILE).read_text()) if (out / DATASET_FILE).is_file() else None
+    if saved_record is not None and saved_record["episode_ends_sha256"] != record["episode_ends_sha256"]:
+        raise ResumeMismatch(f"{out}/{DATASET_FILE}: --resume with other data: the run was trained on "
+                             f"{saved_record['path']} (episode_ends sha256 {saved_record['episode_ends_sha256'][:12]}), "
+                             f"--data is {record['path']} ({record['episode_ends_sha256'][:12]})")
+    saved_path = out / "train_config.json"
+    if not saved_path.is_file():
+        return
+    saved = json.loads(saved_path.read_text())
+    now_train = {k: str(v) for k, v in vars(cfg).items()}
+    for key, value in saved["train"].items():
+        if key not in RESUMABLE_CHANGES and key != "data" and now_train.get(key) != value:
+            raise ResumeMismatch(f"{saved_path}: --resume with train.{key} = {now_train.get(key)}, but the run was "
+                                 f"started with {value}; start a new --out for new settings")
+    now_policy = json.loads(json.dumps(config.to_dict()))  # as saved: tuples become lists
+    for key, value in saved["policy"].items():
+        if key != "epochs" and now_policy.get(key) != value:
+            raise ResumeMismatch(f"{saved_path}: --resume with policy.{key} = {now_policy.get(key)!r}, but the run "
+                                 f"was started with {value!r}; start a new --out for new settings")
+    if config.epochs < done_epochs:
+        raise ResumeMismatch(f"{saved_path}: --resume --epochs {config.epochs}, but {done_epochs} epochs are done "
+                             "already; pass --epochs >= the done epochs to extend the run")
+
+
+def check_store(data_path: Path) -> None:
+    """The fast integrity check before any training: every chunk on disk, the schema, finite
+    actions (data/validate.py). A problem is one line naming the array."""
+    from connector_bc.data.store import StoreError
+    from connector_bc.data.validate import validate_store
+
+    report = validate_store(data_path)
+    if not report.ok:
+        more = f" (and {len(report.problems) - 1} more)" if len(report.problems) > 1 else ""
+        raise StoreError(f"{data_path}: {report.problems[0]}{more}; run `connector-bc dataset validate --deep "
+                         f"{data_path}`")
+
+
 def check_image_size(store, config, data_path: Path) -> None:
     h, w = store.image_size
     if (h, w) != (config.image_size, config.image_size):
@@ -85,12 +134,12 @@ def validation_mse(policy, dataset, device: torch.device, batch_size: int = 64) 
 
 
 def _sim_success(policy, store, setup: str, connector: str, seed: int) -> float:
-    from connector_bc.connectors import load_connector
+    from connector_bc.connectors import spec_from_attrs
     from connector_bc.evaluation.runner import evaluate_controller
 
     poses = store.start_poses()["val"]
     policy.eval()
-    result = evaluate_controller(lambda spec: policy, load_connector(connector), setup, poses,
+    result = evaluate_controller(lambda spec: policy, spec_from_attrs(store.attrs, str(store.path)), setup, poses,
                                  image_size=policy.config.image_size, seed=seed, progress=False)
     policy.train()
     return result["success_rate"]
@@ -132,9 +181,11 @@ def train_run(cfg: TrainConfig, seed: int, out: Path) -> dict[str, Any]:
     from connector_bc.data.store import DemoStore
     from connector_bc.policy.runtime import BCPolicy
 
+    cfg.check()
     torch.set_num_threads(cfg.threads)
     device = pick_device(cfg.device)
     config = cfg.policy_config()
+    check_store(cfg.data)
     store = DemoStore.open(cfg.data, mode="r")
     check_image_size(store, config, cfg.data)
     connector, setup = store.attrs.get("connector", "car_door"), store.attrs.get("setup", "car_door")
@@ -153,13 +204,15 @@ def train_run(cfg: TrainConfig, seed: int, out: Path) -> dict[str, Any]:
     last_dir, best_dir = out / "last", out / "best"
     progress: dict[str, Any] = {"epoch": 0, "batch": 0, "global_step": 0, "history": [], "best": None,
                                 "complete": False, "seed": seed}
+    record = dataset_record(store)
     if cfg.resume and (last_dir / "state.json").is_file():
         progress = load_state(last_dir, policy.network, optimizer)
-        if progress.get("complete"):
+        check_resume(out, record, cfg, config, progress["epoch"])
+        if progress.get("complete") and progress["epoch"] >= config.epochs:
             return json.loads((out / "summary.json").read_text())
+        progress["complete"] = False  # --epochs beyond the done epochs: extend the run
     elif (out / LOG_FILE).exists() and not cfg.resume:
         raise FileExistsError(f"{out}: a run already exists; pass --resume to continue it or choose another --out")
-    record = dataset_record(store)
     (out / DATASET_FILE).write_text(json.dumps(record, indent=2))
     (out / "train_config.json").write_text(json.dumps(
         {"train": {k: str(v) for k, v in vars(cfg).items()}, "policy": config.to_dict(), "seed": seed,

@@ -1,0 +1,46 @@
+"""User errors come out as one line naming the flag or file and the value, exit code 2; --debug
+shows the traceback (issue 19 #8)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+from connector_bc.cli import main
+
+
+def _one_line(capsys) -> str:
+    err = capsys.readouterr().err.strip()
+    assert "Traceback" not in err
+    lines = err.splitlines()
+    assert len(lines) == 1, err
+    return lines[0]
+
+
+@pytest.mark.parametrize(("argv", "expected"), [
+    (["collect", "--connector", "{tmp}/BAD.toml", "--grid", "1,1,1", "--out", "{tmp}/s.zarr"], "BAD.toml"),
+    (["evaluate", "--policy", "{tmp}/no/such/run"], "no/such/run"),
+    (["evaluate", "--policy", "blind", "--connector", "nope", "--trials", "1"], "nope"),
+    (["train", "--data", "{tmp}", "--out", "{tmp}/run"], "not a zarr store"),
+    (["train", "--data", "{tmp}", "--out", "{tmp}/run", "--epochs", "-1"], "--epochs -1"),
+    (["train", "--data", "{tmp}", "--out", "{tmp}/run", "--trials", "-1"], "--trials -1"),
+    (["collect", "--connector", "D", "--grid", "1,1,1", "--max-attempts", "0", "--out", "{tmp}/e.zarr"],
+     "--max-attempts 0"),
+    (["collect", "--connector", "D", "--grid", "1,1,1", "--image-size", "0", "--out", "{tmp}/e.zarr"],
+     "--image-size 0"),
+])
+def test_user_error_is_one_line_with_exit_code_2(tmp_path, capsys, argv, expected):
+    (tmp_path / "BAD.toml").write_text("name = 3\n")
+    argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
+    assert main(argv) == 2
+    line = _one_line(capsys)
+    assert line.startswith("connector-bc") and expected in line, line
+    assert not (tmp_path / "e.zarr").exists()  # validated before anything was created
+
+
+def test_debug_shows_the_traceback(tmp_path):
+    done = subprocess.run([sys.executable, "-m", "connector_bc.cli", "train", "--data", str(tmp_path), "--out",
+                           str(tmp_path / "run"), "--debug"], capture_output=True, text=True, timeout=120)
+    assert done.returncode != 0 and "Traceback" in done.stderr
