@@ -79,7 +79,7 @@ def cmd_demos(args) -> dict:
                 yaw_b.append(b["yaw_before_deg"])
                 ratios_lat.append(b["lateral_after_mm"] / max(b["lateral_before_mm"], 1e-6))
                 ratios_yaw.append(b["yaw_after_deg"] / max(b["yaw_before_deg"], 1e-6))
-        connector = store.attrs.get("connector", "?")
+        connector = f"{store.attrs.get('connector', '?')} ({Path(path).name})"
         rows[connector] = {
             "store": str(path), "demos": len(train), "steps_mean": float(np.mean(lengths)),
             "steps_p90": float(np.percentile(lengths, 90)),

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from connector_bc.connectors import load_connector
-from connector_bc.demos.expert import APPROACH, BACKOFF, PUSH, HumanLikeExpert, HumanLikeExpertConfig
+from connector_bc.demos.expert import APPROACH, BACKOFF, PUSH, TWIST, HumanLikeExpert, HumanLikeExpertConfig
 from connector_bc.evaluation.runner import random_start_poses
 from connector_bc.rollout import run_episode
 from connector_bc.sim.env import ConnectorInsertionEnv
@@ -64,7 +64,7 @@ def test_a_jam_makes_it_back_off_look_again_and_realign():
     results = _rollout("D", expert, [np.array([0.0, 0.0, 0.0, 0.0])], on_step=record)
     assert expert.jams >= 1
     first_backoff = phases.index(BACKOFF)
-    assert PUSH in phases[:first_backoff]
+    assert PUSH in phases[:first_backoff] and TWIST in phases[:first_backoff]  # it twisted before it gave up
     after = phases[first_backoff:]
     back_to_approach = after.index(APPROACH)
     assert back_to_approach > 0  # re-aligns before the next push

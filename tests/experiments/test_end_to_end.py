@@ -33,7 +33,7 @@ def test_tiny_local_study_of_two_cells_then_a_rerun_that_runs_none(tmp_path, cap
 
 @pytest.mark.slow
 def test_two_cell_study_on_a_local_ray_instance(tmp_path):
-    ray = pytest.importorskip("ray")
+    import ray  # pinned: a broken install must fail
     from connector_bc.experiments.backends import RayBackend
 
     backend = RayBackend(cpus_per_cell=1, init_kwargs={"num_cpus": 2, "include_dashboard": False,

@@ -163,8 +163,7 @@ def test_norm_stats():
 
 def test_agrees_with_the_data_package():
     """Batch keys and normalisation statistics are shared with connector_bc.data (the sampler)."""
-    keys = pytest.importorskip("connector_bc.data.keys")
-    normalization = pytest.importorskip("connector_bc.data.normalization")
+    from connector_bc.data import keys, normalization  # the project's own modules: never a skip
     assert (keys.OBS_IMAGES, keys.OBS_WRENCH, keys.OBS_MASK, keys.ACTION, keys.ACTION_MASK) == (
         OBS_IMAGES, OBS_WRENCH, OBS_MASK, ACTION, ACTION_MASK,
     )  # fmt: skip

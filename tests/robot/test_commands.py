@@ -107,7 +107,7 @@ def test_record_session_writes_demos_in_the_twin_format(tmp_path, spec, make_con
 
 
 def test_robot_check_prints_the_tool_frame_wrench(monkeypatch, capsys):
-    rtde_receive = pytest.importorskip("rtde_receive")
+    import rtde_receive  # pinned: must import
     ur = FakeUR(tcp_pose=[0.45, -0.1, 0.205, 3.14159265, 0, 0], force=[0, 0, 4.0, 0, 0, 0])
     from connector_bc.robot.fakes import FakeRTDEReceive
 
@@ -116,3 +116,31 @@ def test_robot_check_prints_the_tool_frame_wrench(monkeypatch, capsys):
                  "--socket-tcp-pose", "0.45", "-0.1", "0.2", "3.14159265", "0", "0"])
     out = capsys.readouterr().out
     assert code == 0 and "-4.0" in out and "+5.0 mm" in out  # tool pointing down: base +z reads Fz < 0
+
+
+def test_robot_run_with_the_onnx_runtime_and_a_warm_up_warning(tmp_path, fake_ur, capsys, monkeypatch):
+    """Issue 19 #10: `robot run --runtime onnx` runs the exported network through the same loop, and
+    a slow warm-up (p99 above half the deadline) warns before the robot moves."""
+    import torch
+
+    from connector_bc.policy.presets import get_preset
+    from connector_bc.policy.runtime import BCPolicy
+    from connector_bc.training.trainer import DATASET_FILE
+
+    run = tmp_path / "policy"
+    torch.manual_seed(0)
+    BCPolicy(get_preset("tiny")).save(run / "best")
+    (run / DATASET_FILE).write_text("{}")  # marks a run folder for --policy
+    monkeypatch.setattr(commands, "warn_if_slow", _slow_warning(commands.warn_if_slow))
+    out = tmp_path / "out"
+    code = main(["robot", "run", "--policy", str(run), "--runtime", "onnx", "--trials", "1", "--no-camera",
+                 "--out", str(out), "--max-steps", "3", *ROBOT_FLAGS])
+    assert code == 0, capsys.readouterr().err
+    assert (run / "best" / "model.onnx").is_file()
+    assert json.loads((out / "result.json").read_text())["trials"] == 1
+    assert "warning: policy inference p99" in capsys.readouterr().err
+
+
+def _slow_warning(real):
+    """The real check with a 0.01 ms deadline, so any real inference is 'slow'."""
+    return lambda controller, image_size, deadline, steps: real(controller, image_size, 1e-5, steps)

@@ -9,8 +9,8 @@ import pytest
 
 from connector_bc.robot.fakes import FakeRTDEControl, FakeRTDEReceive
 
-rtde_control = pytest.importorskip("rtde_control")
-rtde_receive = pytest.importorskip("rtde_receive")
+import rtde_control  # pinned (ur-rtde): a broken install must fail, not skip (issue 19 #11)
+import rtde_receive
 
 SIG = re.compile(r"^(?:\d+\. )?(\w+)\(self: [\w.]+(?:, )?(.*)\) -> .*$")
 

@@ -23,7 +23,13 @@ def test_evaluate_and_robot_run_call_the_one_run_loop():
     import connector_bc.robot.commands as commands
 
     assert runner.run_episode is rollout.run_episode and commands.run_episode is rollout.run_episode
-    assert callable(URRobot.step) and callable(SimRobot.step)
+    # both robots satisfy the one Robot protocol with the same signatures (issue 19 #11: this line
+    # used to assert only that two methods were callable)
+    import inspect
+
+    for name in ("reset", "step", "stop"):
+        ours = [list(inspect.signature(getattr(cls, name)).parameters) for cls in (URRobot, SimRobot)]
+        assert ours[0] == ours[1] == list(inspect.signature(getattr(rollout.Robot, name)).parameters), name
 
 
 def test_twin_through_the_robot_loop_matches_evaluate(spec, make_config):

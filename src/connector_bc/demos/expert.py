@@ -9,7 +9,7 @@ person at the puck does:
 |---|---|---|
 | reaction lag: acts on the pose it saw a while ago | ``lag_steps`` | 3 steps (150 ms) |
 | perception error: a per-episode bias and per-step jitter | ``bias_lateral``, ``jitter_lateral`` | 0.08 mm, 0.05 mm (σ) |
-| yaw is judged from how far the plug's corners are off, so its error follows from the lateral one and the plug's half-width | ``yaw_from_corners`` | on: σ_yaw = atan(σ_lateral / (W/2)), 1.1° bias on D's 8 mm plug, 0.23° on the 40 mm car door |
+| yaw judged from how far the plug's corners are off, so its error follows from the lateral one and the plug's half-width (``bias_yaw``/``jitter_yaw`` when off) | ``yaw_from_corners`` | on: σ_yaw = atan(σ_lateral / (W/2)), a 1.1° bias on D's 8 mm plug, 0.23° on the 40 mm car door; the first version had 0.25° on every plug, a corner offset 5× finer than its lateral perception on D |
 | saturated deflection: rarely pushes the puck to its stop | ``max_deflection`` | 0.45 of full scale (4.5 N, 0.45 N·m) |
 | smoothed deflection: hand + puck dynamics, a first-order lag | ``smoothing`` | 0.3 per step |
 | a gain a person can hold with that lag (crossover model, below) | ``lateral_saturation``, ``yaw_saturation``, ``axial_saturation`` | 8 mm, 6°, 8 mm of error for full deflection |

@@ -28,6 +28,7 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 from connector_bc.demos.expert import DEMONSTRATOR_VERSION
+from connector_bc.policy.latency import inference_latency
 from connector_bc.training.config import TrainConfig
 
 LEGACY_DEMONSTRATOR = "human-like-1"
@@ -159,7 +160,6 @@ class CellTrainConfig(TrainConfig):
     readout: str | None = None
     """small_cnn readout: spatial_softmax | flatten | gap."""
     pretrained: str | None = None
-    image_size: int | None = None
 
     def policy_config(self):
         config = super().policy_config()
@@ -168,10 +168,7 @@ class CellTrainConfig(TrainConfig):
             vision = dataclasses.replace(vision, readout=self.readout)
         if self.pretrained is not None:
             vision = dataclasses.replace(vision, pretrained=self.pretrained)
-        changes: dict[str, Any] = {"vision": vision}
-        if self.image_size is not None:
-            changes["image_size"] = self.image_size
-        return dataclasses.replace(config, **changes)
+        return dataclasses.replace(config, vision=vision)
 
 
 @dataclass(frozen=True)
@@ -181,26 +178,6 @@ class CellContext:
     paths: Paths
     threads: int = 1
     device: str = "auto"
-
-
-def inference_latency(policy: Any, steps: int, warmup: int = 20, seed: int = 0) -> dict[str, Any]:
-    """Batch-1 ``select_action`` latency in ms on the policy's device (as benchmarks/inference_latency.py)."""
-    import numpy as np
-
-    size = policy.config.image_size
-    rng = np.random.default_rng(seed)
-    observations = [{"image": rng.integers(0, 256, (size, size), dtype=np.uint8),
-                     "wrench": rng.normal(size=6).astype(np.float32)} for _ in range(16)]
-    policy.reset()
-    for i in range(warmup):
-        policy.select_action(observations[i % len(observations)])
-    ms = np.empty(max(steps, 1))
-    for i in range(len(ms)):
-        tick = time.perf_counter()
-        policy.select_action(observations[i % len(observations)])  # returns numpy: synchronises a GPU
-        ms[i] = (time.perf_counter() - tick) * 1e3
-    return {"median": float(np.median(ms)), "p99": float(np.percentile(ms, 99)), "max": float(ms.max()),
-            "steps": int(len(ms))}
 
 
 def _host(threads: int, device: str) -> dict[str, Any]:

@@ -52,4 +52,28 @@ def onnx_session(path: str | Path, threads: int | None = None):
     return ort.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
 
 
-__all__ = ["INPUT_NAMES", "OPSET", "OUTPUT_NAMES", "export_onnx", "onnx_session"]
+def load_onnx_policy(run: str | Path, threads: int = 1):
+    """A trained run as a Controller whose network runs in onnxruntime: the same history buffer,
+    normalisation and clipping as the torch policy (:class:`BCPolicy`), only ``_run`` differs.
+    Uses ``RUN/model.onnx`` when `export-onnx` wrote one, else exports next to the checkpoint."""
+    import numpy as np
+
+    from connector_bc.policy.checkpoint import resolve_checkpoint
+    from connector_bc.policy.runtime import BCPolicy
+
+    checkpoint = resolve_checkpoint(run)
+    torch_policy = BCPolicy.load(checkpoint, "cpu")
+    path = Path(run) / "model.onnx"
+    if not path.is_file():
+        path = export_onnx(torch_policy.network, Path(checkpoint) / "model.onnx")
+    session = onnx_session(path, threads=threads)
+
+    class OnnxPolicy(BCPolicy):
+        def _run(self, images: torch.Tensor, wrench: torch.Tensor) -> torch.Tensor:
+            feeds = {"images": images.cpu().numpy().astype(np.float32), "wrench": wrench.cpu().numpy().astype(np.float32)}
+            return torch.from_numpy(session.run(list(OUTPUT_NAMES), feeds)[0])
+
+    return OnnxPolicy(torch_policy.config, torch_policy.stats, torch_policy.network)
+
+
+__all__ = ["INPUT_NAMES", "OPSET", "OUTPUT_NAMES", "export_onnx", "load_onnx_policy", "onnx_session"]

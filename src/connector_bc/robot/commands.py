@@ -17,7 +17,7 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 import numpy as np
 import tyro
@@ -47,6 +47,11 @@ class RunArgs:
     """Run without a camera (blind policies and baselines): the image is zeros."""
     continue_after_stop: bool = False
     """Go on to the next pose after a safety stop (deadline, damage, workspace) instead of ending."""
+    runtime: Literal["torch", "onnx"] = "torch"
+    """Run a trained policy's network in torch or in onnxruntime (steadier under load: the README
+    measured a worst step of 334 ms in torch on a loaded machine, 8.7 ms in onnxruntime)."""
+    warmup_steps: int = 50
+    """Inferences timed before the first trial; a p99 above half the deadline prints a warning."""
 
 
 @dataclass
@@ -97,6 +102,22 @@ def _fmt_pose(pose: np.ndarray) -> str:
     return f"({pose[0] * 1e3:+.1f}, {pose[1] * 1e3:+.1f}, {pose[2] * 1e3:+.1f} mm, {np.degrees(pose[3]):+.1f} deg)"
 
 
+def warn_if_slow(controller: Any, image_size: int, deadline: float, steps: int) -> dict[str, float] | None:
+    """Time ``steps`` inferences of a trained policy before the robot moves; warn when the p99 is
+    above half the deadline (a loaded PC misses deadlines, and each miss sends a zero wrench)."""
+    if steps <= 0 or not hasattr(controller, "observe"):
+        return None  # scripted controllers and baselines cost nothing
+    from connector_bc.policy.latency import inference_latency
+
+    latency = inference_latency(controller, steps, warmup=5)
+    if latency["p99"] > 0.5 * deadline * 1e3:
+        print(f"warning: policy inference p99 {latency['p99']:.1f} ms over {steps} warm-up steps is above half the "
+              f"{deadline * 1e3:.0f} ms deadline; expect deadline misses (try --runtime onnx, or free the CPU)",
+              file=sys.stderr)
+    controller.reset()
+    return latency
+
+
 def run(argv: list[str], prog: str) -> int:
     args = tyro.cli(RunArgs, args=argv, prog=prog)
     from connector_bc.connectors import load_connector
@@ -114,7 +135,14 @@ def run(argv: list[str], prog: str) -> int:
     factory = controller_factory(args.policy)
     controller = factory(spec)
     image_size = getattr(factory, "image_size", None) or args.camera.image_size
+    if args.runtime == "onnx":
+        if getattr(factory, "image_size", None) is None:
+            raise ValueError(f"--runtime onnx: --policy {args.policy} is not a trained run (nothing to run in onnxruntime)")
+        from connector_bc.policy.export import load_onnx_policy
+
+        controller = load_onnx_policy(args.policy)
     config = args.robot
+    warn_if_slow(controller, image_size, config.deadline, args.warmup_steps)
     loop = config.loop_config(spec)
     poses = random_start_poses(spec, args.trials, args.seed)
     camera = None if args.no_camera else open_camera(

@@ -31,6 +31,8 @@ class TrainConfig:
     horizon: int | None = None
     """h; default: the preset's."""
     epochs: int | None = None
+    image_size: int | None = None
+    """Input image side, px; default: the preset's (cpu 96). The dataset must have been collected at it."""
     lr: float | None = None
     batch_size: int | None = None
     seed: int = 0
@@ -61,7 +63,7 @@ class TrainConfig:
         """Refuse every bad value, naming its flag (a silent skip or clamp hides it). Called after
         parsing, not in ``__post_init__``: tyro would wrap the message in a multi-line box."""
         at_least = {"epochs": 1, "batch_size": 1, "history": 1, "horizon": 1, "max_demos": 1, "threads": 1,
-                    "trials": 0}
+                    "trials": 0, "image_size": 16}
         for name, low in at_least.items():
             value = getattr(self, name)
             if value is not None and value < low:
@@ -85,7 +87,7 @@ class TrainConfig:
         from connector_bc.policy.presets import get_preset
 
         config = get_preset(self.preset)
-        top = {name: getattr(self, name) for name in ("history", "horizon", "epochs", "lr", "batch_size")
+        top = {name: getattr(self, name) for name in ("history", "horizon", "epochs", "lr", "batch_size", "image_size")
                if getattr(self, name) is not None}
         config = dataclasses.replace(config, **top)
         for part in ("vision", "sensor", "head"):

@@ -1,0 +1,30 @@
+"""Batch-1 inference latency of a policy, as the run loop sees it (history buffer and normalisation
+included): used by the studies (t_inf,max) and by `robot run`'s warm-up check."""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+
+def inference_latency(policy: Any, steps: int, warmup: int = 20, seed: int = 0) -> dict[str, Any]:
+    """``select_action`` latency in ms over ``steps`` random observations after ``warmup`` steps."""
+    size = policy.config.image_size
+    rng = np.random.default_rng(seed)
+    observations = [{"image": rng.integers(0, 256, (size, size), dtype=np.uint8),
+                     "wrench": rng.normal(size=6).astype(np.float32)} for _ in range(16)]
+    policy.reset()
+    for i in range(warmup):
+        policy.select_action(observations[i % len(observations)])
+    ms = np.empty(max(steps, 1))
+    for i in range(len(ms)):
+        tick = time.perf_counter()
+        policy.select_action(observations[i % len(observations)])  # returns numpy: synchronises a GPU
+        ms[i] = (time.perf_counter() - tick) * 1e3
+    return {"median": float(np.median(ms)), "p99": float(np.percentile(ms, 99)), "max": float(ms.max()),
+            "steps": int(len(ms))}
+
+
+__all__ = ["inference_latency"]
