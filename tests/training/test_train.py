@@ -180,5 +180,21 @@ def test_a_users_own_connector_runs_end_to_end_from_the_embedded_spec(tmp_path):
     assert main(["train", "--data", str(store), "--out", str(run), "--preset", "tiny", "--trials", "1",
                  "--no-progress"]) == 0
     assert main(["evaluate", "--policy", str(run), "--trials", "1"]) == 0
+    assert main(["evaluate", "--policy", str(run), "--trials", "1", "--execution", "chunk:2"]) == 0
+    assert main(["evaluate", "--policy", str(run), "--trials", "1", "--execution", "chunk:9"]) == 2  # > h
     assert main(["evaluate", "--policy", str(run), "--trials", "1", "--connector", "D"]) == 2  # another spec
     assert main(["evaluate", "--policy", str(run), "--trials", "1", "--connector", "D", "--other-connector"]) == 0
+
+
+def test_a_corrupted_last_state_refuses_to_resume(tiny_store, tmp_path):
+    """Issue 19 #5: `last/` gets the same integrity hash as `best/`."""
+    from connector_bc.policy.checkpoint import CheckpointError
+
+    out = tmp_path / "run"
+    train_run(tiny(tiny_store, out), 0, out)
+    weights = out / "last" / "model.safetensors"
+    data = bytearray(weights.read_bytes())
+    data[-10] ^= 0xFF
+    weights.write_bytes(bytes(data))
+    with pytest.raises(CheckpointError, match="last/model.safetensors is corrupted"):
+        train_run(tiny(tiny_store, out, resume=True, epochs=2), 0, out)

@@ -19,6 +19,10 @@ class EvaluateArgs:
     connector: str | None = None
     """A shipped connector name (see `connector-bc connectors`) or a path to a .toml spec. Default:
     car_door; for a trained run, the spec embedded in the run."""
+    execution: str = "receding"
+    """How a trained policy's chunk becomes actions (policy/execution.py): receding (the paper: the
+    first action of every chunk), chunk:N (N actions per plan) or ensemble[:DECAY] (ACT's temporal
+    ensembling)."""
     other_connector: bool = False
     """Evaluate a trained run on a --connector whose spec differs from the one it was trained on."""
     setup: Literal["car_door", "positioning"] | None = None
@@ -100,7 +104,10 @@ def _evaluate_runs(args: EvaluateArgs, prog: str) -> int:
     spec = None
     if args.connector is not None:
         spec = _checked_connector(Path(args.policy), args.connector, args.other_connector)
-    result = evaluate_runs(Path(args.policy), args.trials, args.seed, args.video_dir, spec=spec)
+    from connector_bc.policy.execution import ExecutionConfig
+
+    result = evaluate_runs(Path(args.policy), args.trials, args.seed, args.video_dir, spec=spec,
+                           execution=ExecutionConfig.parse(args.execution))
     print_run_table(result, f"evaluate {args.policy}: {args.trials} trials per seed ({result['poses']})")
     if args.video_dir:
         console().print(f"videos: {args.video_dir}")

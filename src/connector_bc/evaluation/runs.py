@@ -35,9 +35,9 @@ def run_dataset(run: Path):
 
 
 def evaluate_run(run: Path, trials: int, seed: int | None = None, video_dir: Path | None = None,
-                 progress: bool = True, spec=None) -> dict[str, Any]:
+                 progress: bool = True, spec=None, execution=None) -> dict[str, Any]:
     """``spec``: evaluate on this connector instead of the one embedded in the run (the caller
-    checked that it is meant)."""
+    checked that it is meant). ``execution``: an ExecutionConfig (None: the paper's receding horizon)."""
     from connector_bc.connectors import spec_from_attrs
     from connector_bc.evaluation.runner import evaluate_controller, random_start_poses
     from connector_bc.policy.runtime import load_policy
@@ -53,15 +53,19 @@ def evaluate_run(run: Path, trials: int, seed: int | None = None, video_dir: Pat
         poses, pose_source = poses[:trials], "dataset test poses"
     else:
         poses, pose_source = random_start_poses(spec, trials, seed), f"fresh poses, seed {seed}"
+    from connector_bc.policy.execution import with_execution
+
     policy = load_policy(run)
-    result = evaluate_controller(lambda s: policy, spec, setup, poses, image_size=policy.config.image_size,
+    controller = with_execution(policy, execution)
+    result = evaluate_controller(lambda s: controller, spec, setup, poses, image_size=policy.config.image_size,
                                  seed=0 if seed is None else seed, video_dir=video_dir, progress=progress,
                                  label=Path(run).name)
     demo_steps = store.episode_lengths[store.split_indices("train")]
     result["mean_steps_demonstrations"] = float(np.mean(demo_steps))
     mean_bc = result["mean_steps_success"]
     result["time_ratio_vs_demonstrations"] = None if mean_bc is None else mean_bc / float(np.mean(demo_steps))
-    return {"run": str(run), "connector": spec.name, "setup": setup, "poses": pose_source, **result}
+    return {"run": str(run), "connector": spec.name, "setup": setup, "poses": pose_source,
+            "execution": "receding" if execution is None else execution.label(), **result}
 
 
 def aggregate(per_seed: list[dict[str, Any]]) -> dict[str, Any]:
@@ -91,11 +95,11 @@ def aggregate(per_seed: list[dict[str, Any]]) -> dict[str, Any]:
 
 
 def evaluate_runs(path: Path, trials: int, seed: int | None = None, video_dir: Path | None = None,
-                  progress: bool = True, spec=None) -> dict[str, Any]:
+                  progress: bool = True, spec=None, execution=None) -> dict[str, Any]:
     runs = seed_runs(path)
     per_seed = []
     for run in runs:
         vdir = None if video_dir is None else Path(video_dir) / (run.name if len(runs) > 1 else "")
-        per_seed.append(evaluate_run(run, trials, seed, vdir, progress, spec=spec))
+        per_seed.append(evaluate_run(run, trials, seed, vdir, progress, spec=spec, execution=execution))
     return {"policy": str(path), "connector": per_seed[0]["connector"], "setup": per_seed[0]["setup"],
             "poses": per_seed[0]["poses"], **aggregate(per_seed), "per_seed": per_seed}

@@ -32,7 +32,7 @@ class CheckpointError(ValueError):
     """A checkpoint that cannot be loaded by this code."""
 
 
-def _sha256(path: Path) -> str:
+def file_sha256(path: Path) -> str:
     digest = hashlib.sha256()
     with path.open("rb") as f:
         for block in iter(lambda: f.read(1 << 20), b""):
@@ -53,7 +53,7 @@ def save_checkpoint(directory: str | Path, config: PolicyConfig, stats: dict, ne
         "format_version": FORMAT_VERSION,
         "config": config.to_dict(),
         "normalization": stats,
-        "weights_sha256": _sha256(weights),
+        "weights_sha256": file_sha256(weights),
     }
     (directory / CONFIG_FILE).write_text(json.dumps(doc, indent=2) + "\n")
     return directory
@@ -111,7 +111,7 @@ def read_checkpoint(directory: str | Path) -> tuple[PolicyConfig, dict, dict[str
         if key not in doc:
             raise CheckpointError(f"{config_path}: key {key!r} is missing")
     config = config_from_dict(doc["config"])
-    if _sha256(weights) != doc["weights_sha256"]:
+    if file_sha256(weights) != doc["weights_sha256"]:
         raise CheckpointError(f"{weights} is corrupted: its SHA-256 does not match {CONFIG_FILE}")
     try:
         tensors = load_file(str(weights))

@@ -15,6 +15,8 @@ from typing import Any
 import torch
 from safetensors.torch import load_file, save_file
 
+from connector_bc.policy.checkpoint import CheckpointError, file_sha256
+
 STATE_FILE = "state.json"
 MODEL_FILE = "model.safetensors"
 OPTIM_FILE = "optimizer.safetensors"
@@ -40,7 +42,9 @@ def save_state(directory: Path, model: torch.nn.Module, optimizer: torch.optim.O
     save_file(tensors, str(directory / (OPTIM_FILE + ".tmp")))
     os.replace(directory / (MODEL_FILE + ".tmp"), directory / MODEL_FILE)
     os.replace(directory / (OPTIM_FILE + ".tmp"), directory / OPTIM_FILE)
-    _atomic_json(directory / STATE_FILE, {**progress, "param_groups": opt["param_groups"]})
+    # the same integrity rule as best/ (policy/checkpoint.py): the JSON names the hash of each tensor file
+    hashes = {MODEL_FILE: file_sha256(directory / MODEL_FILE), OPTIM_FILE: file_sha256(directory / OPTIM_FILE)}
+    _atomic_json(directory / STATE_FILE, {**progress, "param_groups": opt["param_groups"], "sha256": hashes})
 
 
 def load_state(directory: Path, model: torch.nn.Module, optimizer: torch.optim.Optimizer) -> dict[str, Any]:
@@ -48,6 +52,10 @@ def load_state(directory: Path, model: torch.nn.Module, optimizer: torch.optim.O
     if not path.is_file():
         raise FileNotFoundError(f"{directory}: no resumable state ({STATE_FILE}); train without --resume")
     progress = json.loads(path.read_text())
+    for name, expected in progress.pop("sha256", {}).items():  # states from before hashes have none
+        if file_sha256(directory / name) != expected:
+            raise CheckpointError(f"{directory / name} is corrupted: its SHA-256 does not match {path}; "
+                                  "resume is refused (train a new run, or restore the file)")
     model.load_state_dict(load_file(str(directory / MODEL_FILE)))
     tensors = load_file(str(directory / OPTIM_FILE))
     torch.set_rng_state(tensors.pop("torch_rng"))
