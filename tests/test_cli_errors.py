@@ -44,3 +44,16 @@ def test_debug_shows_the_traceback(tmp_path):
     done = subprocess.run([sys.executable, "-m", "connector_bc.cli", "train", "--data", str(tmp_path), "--out",
                            str(tmp_path / "run"), "--debug"], capture_output=True, text=True, timeout=120)
     assert done.returncode != 0 and "Traceback" in done.stderr
+
+
+def test_ctrl_c_outside_the_batch_loop_is_one_line_and_exit_130(monkeypatch, capsys):
+    """A KeyboardInterrupt anywhere in a command (not only in train's batch loop) ends it with one
+    line and exit code 130, never a traceback."""
+    import connector_bc.data.commands as data_commands
+
+    def interrupted(argv, prog):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(data_commands, "dataset", interrupted)
+    assert main(["dataset", "info", "x"]) == 130
+    assert "interrupted" in _one_line(capsys)
