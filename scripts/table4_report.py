@@ -14,7 +14,6 @@ from pathlib import Path
 
 import numpy as np
 
-from connector_bc.demos.expert import DEMONSTRATOR_VERSION
 from connector_bc.experiments.cells import cell_demonstrator, load_results
 from connector_bc.experiments.report import paper_values
 
@@ -51,7 +50,7 @@ def main(out: str) -> int:
           "| t_bc / t_demo | paper μ_SR ± σ_SR | paper t_human | paper t_bc / t_human |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     means: dict[str, list[float]] = {}
-    for version in ("human-like-1", DEMONSTRATOR_VERSION):
+    for version in ("human-like-1", "human-like-2"):
         for name in ROWS:
             cells = [r for r in results if r["config"]["data"]["connector"] == name and cell_demonstrator(r) == version]
             if not cells:

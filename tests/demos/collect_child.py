@@ -16,8 +16,8 @@ created = [0]
 real_make_expert = cmd.make_expert
 
 
-def make_expert(env, seed):
-    inner = real_make_expert(env, seed)
+def make_expert(env, seed, *args):
+    inner = real_make_expert(env, seed, *args)
     index = created[0]
     created[0] += 1
 

@@ -18,11 +18,12 @@ def stage_cells(name, scale=CPU, stage=0, state=None):
 
 def test_key_is_stable_and_depends_only_on_the_config():
     cell = bc_cell(CPU, car_door_108(CPU), 0, history=5, horizon=1)
-    # a golden value: changing it silently would orphan every committed cell result. It changed once
-    # on purpose, when the dataset spec gained the demonstrator version (issue 13: e9e1276d8ce04b56
-    # was the key of this cell with demonstrator human-like-1)
-    assert cell.data.demonstrator == "human-like-2"
-    assert cell.key == stable_hash(cell.config()) == "598b223eb8389af6"
+    # a golden value: changing it silently would orphan every committed cell result. The dataset
+    # spec's demonstrator field (issue 13) is left out of the key for the default, human-like-1
+    assert cell.data.demonstrator == "human-like-1"
+    assert cell.key == stable_hash(cell.config()) == "e9e1276d8ce04b56"
+    other = dataclasses.replace(cell, data=dataclasses.replace(cell.data, demonstrator="human-like-2"))
+    assert other.key == "598b223eb8389af6" and other.data.name != cell.data.name
     assert bc_cell(CPU, car_door_108(CPU), 0, history=5, horizon=1).key == cell.key
     assert dataclasses.replace(cell, latency_steps=3).key == cell.key  # a measurement budget, not config
     assert dataclasses.replace(cell, seed=1).key != cell.key

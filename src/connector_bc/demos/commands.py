@@ -32,6 +32,9 @@ class CollectArgs:
     setup: Literal["car_door", "positioning"] | None = None
     """The hardware setup to simulate; default: the env's default for the connector."""
     teleop: Literal["expert", "spacemouse", "keyboard"] = "expert"
+    demonstrator: str = "human-like-1"
+    """--teleop expert: which scripted demonstrator (demos/demonstrators.py): human-like-1 (default) or
+    human-like-2."""
     """Who drives: the scripted human-like expert, a SpaceMouse or the keyboard (both need a display)."""
     image_size: int | None = None
     """Camera image side, px; default: the --preset's input size, else 96 (the cpu preset)."""
@@ -56,6 +59,9 @@ class CollectArgs:
     def check(self) -> CollectArgs:
         """Refuse bad values before anything is created (an empty store left behind is lost work).
         Called after parsing: tyro would box a ``__post_init__`` error in many lines."""
+        from connector_bc.demos.demonstrators import check_demonstrator
+
+        check_demonstrator(self.demonstrator)
         at_least = {"max_attempts": 1, "demos": 1, "val": 0, "test": 0, "rotations_per_cell": 1, "image_size": 16}
         for name, low in at_least.items():
             value = getattr(self, name)
@@ -89,10 +95,10 @@ def make_env(connector: str, setup: str | None, image_size: int, seed: int) -> A
     return gym.make(ENV_ID, **kwargs)
 
 
-def make_expert(env: Any, seed: int):
-    from connector_bc.demos.expert import make_expert as factory
+def make_expert(env: Any, seed: int, demonstrator: str = "human-like-1"):
+    from connector_bc.demos.demonstrators import make_demonstrator
 
-    return factory(env, seed=seed)
+    return make_demonstrator(demonstrator, env, seed)
 
 
 def _open_store(args: CollectArgs, planner_cfg, spec: Any, setup: str):
@@ -122,6 +128,7 @@ def _open_store(args: CollectArgs, planner_cfg, spec: Any, setup: str):
         args.out,
         image_size=(args.image_size, args.image_size),
         attrs={"connector": spec.name, "setup": setup, "control_hz": 20, "teleop": args.teleop, "seed": args.seed,
+               "demonstrator": args.demonstrator if args.teleop == "expert" else args.teleop,
                **spec_attrs(spec)},
     )
     poses = plan_start_poses(spec, planner_cfg)
@@ -193,7 +200,7 @@ def collect(argv: list[str], prog: str) -> int:
         on_step = lambda obs, info: viewer.sync()  # noqa: E731
         make_controller = lambda seed: teleop  # noqa: E731
     else:
-        make_controller = lambda seed: make_expert(env, seed)  # noqa: E731
+        make_controller = lambda seed: make_expert(env, seed, args.demonstrator)  # noqa: E731
 
     job = CollectJob(
         connector=spec.name, setup=setup, source=args.teleop, max_attempts=args.max_attempts, seed=args.seed,

@@ -1,4 +1,5 @@
-"""A human-like scripted demonstrator: the sim's stand-in for a person with a SpaceMouse.
+"""Demonstrator ``human-like-2``: a human-like scripted demonstrator, the sim's stand-in for a
+person with a SpaceMouse (issue 13; not the default, see demos/demonstrators.py).
 
 The paper's operator takes about 120 steps (6 s) per insertion, up to 250 when the plug jams,
 corrects jams and overlays a sinusoidal wiggle. The privileged expert of ``sim.scripted`` takes
@@ -46,8 +47,8 @@ import numpy as np
 from connector_bc.connectors import ConnectorSpec
 from connector_bc.sim.frames import socket_to_tool_action
 
-DEMONSTRATOR_VERSION = "human-like-2"
-"""Part of every study's dataset key: a change of behaviour here makes new datasets and cells."""
+NAME = "human-like-2"
+"""Its name in the registry (demos/demonstrators.py), part of every study dataset's key."""
 
 
 @dataclass

@@ -27,12 +27,20 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, ClassVar
 
-from connector_bc.demos.expert import DEMONSTRATOR_VERSION
+from connector_bc.demos.demonstrators import DEFAULT_DEMONSTRATOR, check_demonstrator
 from connector_bc.policy.latency import inference_latency
 from connector_bc.training.config import TrainConfig
 
-LEGACY_DEMONSTRATOR = "human-like-1"
-"""The demonstrator of cells whose dataset spec has no ``demonstrator`` field (before issue 13 fixed it)."""
+LEGACY_DEMONSTRATOR = DEFAULT_DEMONSTRATOR
+"""The demonstrator of cells whose dataset spec has no ``demonstrator`` field. It is left out of the
+key for this one, so that every cell made before the field existed keeps its key."""
+
+
+def _spec_dict(spec: DatasetSpec) -> dict[str, Any]:
+    d = asdict(spec)
+    if d["demonstrator"] == LEGACY_DEMONSTRATOR:
+        del d["demonstrator"]
+    return d
 
 CELL_FORMAT = 1
 """Bumped when a change of the protocol makes old results incomparable (it is part of every key)."""
@@ -88,19 +96,19 @@ class DatasetSpec:
     image_size: int
     seed: int = 0
     rotations: str = "paired"
-    demonstrator: str = DEMONSTRATOR_VERSION
-    """Which behaviour of the human-like demonstrator collected it (demos/expert.py): a new
-    version makes new datasets and cells, and the report marks the older cells as stale."""
+    demonstrator: str = DEFAULT_DEMONSTRATOR
+    """The scripted demonstrator that collects it (demos/demonstrators.py)."""
 
     @property
     def name(self) -> str:
         grid = self.grid.replace(",", "x")
-        return f"{self.connector}-{self.setup}-{grid}-{self.image_size}px-{stable_hash(asdict(self), 8)}"
+        return f"{self.connector}-{self.setup}-{grid}-{self.image_size}px-{stable_hash(_spec_dict(self), 8)}"
 
     def collect_argv(self, out: Path) -> list[str]:
         return ["collect", "--connector", self.connector, "--setup", self.setup, "--grid", self.grid,
                 "--val", str(self.val), "--test", str(self.test), "--image-size", str(self.image_size),
-                "--seed", str(self.seed), "--rotations", self.rotations, "--out", str(out)]
+                "--seed", str(self.seed), "--rotations", self.rotations, "--demonstrator", self.demonstrator,
+                "--out", str(out)]
 
 
 @contextlib.contextmanager
@@ -134,9 +142,7 @@ def ensure_dataset(spec: DatasetSpec, root: Path) -> tuple[Path, float]:
     path, done = root / f"{spec.name}.zarr", root / f"{spec.name}.json"
     if done.is_file():
         return path, 0.0
-    if spec.demonstrator != DEMONSTRATOR_VERSION:
-        raise ValueError(f"dataset {spec.name}: demonstrator {spec.demonstrator!r} is not the one this code collects "
-                         f"with ({DEMONSTRATOR_VERSION!r}); check out the commit that had it")
+    check_demonstrator(spec.demonstrator)
     tick = time.perf_counter()
     with _file_lock(root / f"{spec.name}.lock"):
         if done.is_file():
@@ -218,7 +224,7 @@ class BCCell:
 
     def config(self) -> dict[str, Any]:
         body = {k: v for k, v in asdict(self).items() if k not in self.NOT_IN_KEY}
-        return {"kind": self.kind, "format": CELL_FORMAT, **body}
+        return {"kind": self.kind, "format": CELL_FORMAT, **body, "data": _spec_dict(self.data)}
 
     @property
     def key(self) -> str:
@@ -299,7 +305,7 @@ class BaselineCell:
     seed: int = 0
 
     def config(self) -> dict[str, Any]:
-        return {"kind": self.kind, "format": CELL_FORMAT, **asdict(self)}
+        return {"kind": self.kind, "format": CELL_FORMAT, **asdict(self), "data": _spec_dict(self.data)}
 
     @property
     def key(self) -> str:

@@ -105,7 +105,7 @@ class StudyReport:
     notes: list[str] = field(default_factory=list)
     claims: list[Claim] = field(default_factory=list)
     stale: str = ""
-    """Why the cells are out of date, or '' (see :func:`stale_note`)."""
+    """Which non-default demonstrator made the cells, or '' (see :func:`stale_note`)."""
 
 
 def _claim(paper: Mapping[str, Any], cid: str, verdict: str, detail: str) -> Claim:
@@ -593,7 +593,7 @@ def _markdown(rep: StudyReport, paper: Mapping[str, Any]) -> str:
     source = paper.get(m["source"], {}) if m["source"] != "claims" else {}
     lines = [f"# {rep.title}" + (f" ({source.get('name')})" if source else ""), ""]
     lines += [f"> {line}" if not line.startswith("-") else f"> {line}" for line in m["header"]]
-    lines += [f"> **Stale:** {rep.stale}" for _ in [0] if rep.stale]
+    lines += [f"> **Demonstrator:** {rep.stale}" for _ in [0] if rep.stale]
     lines += ["", f"Command: `{m['command']}`" if m.get("command") else "",
               f"Cells: {m['cells_done']}/{m['cells_total']} done" + ("" if m.get("complete") else " (incomplete)")
               + (f"; blocked: {m['blocked']}" if m.get("blocked") else "") + f"; updated {m['updated']}.", ""]
@@ -609,19 +609,18 @@ def _markdown(rep: StudyReport, paper: Mapping[str, Any]) -> str:
 
 
 def stale_note(manifest: Mapping[str, Any], results: Mapping[str, Any]) -> str:
-    """Why a study's cells are out of date ('' when they are not): their datasets came from an
-    older demonstrator than the one the code collects with now."""
-    from connector_bc.demos.expert import DEMONSTRATOR_VERSION
-    from connector_bc.experiments.cells import LEGACY_DEMONSTRATOR, cell_demonstrator
+    """A line when a study's cells came from a demonstrator other than the default ('' when not),
+    so that results of two demonstrators are never read as one."""
+    from connector_bc.demos.demonstrators import DEFAULT_DEMONSTRATOR
+    from connector_bc.experiments.cells import cell_demonstrator
 
     done = [results[e["key"]] for e in manifest["entries"] if e["key"] in results]
     versions = Counter(cell_demonstrator(r) for r in done)
-    versions.pop(DEMONSTRATOR_VERSION, None)
+    versions.pop(DEFAULT_DEMONSTRATOR, None)
     if not versions:
         return ""
-    parts = [f"{n} of {len(done)} cells came from datasets of demonstrator {v}"
-             + (" (before the fix of issue 13)" if v == LEGACY_DEMONSTRATOR else "") for v, n in versions.items()]
-    return "; ".join(parts) + f". The code now collects with {DEMONSTRATOR_VERSION}: re-run the command to refresh them."
+    parts = [f"{n} of {len(done)} cells came from datasets of demonstrator {v}" for v, n in versions.items()]
+    return "; ".join(parts) + f", not the default {DEFAULT_DEMONSTRATOR} (demos/demonstrators.py)."
 
 
 def write_report(out: Path, names: Sequence[str] | None = None, report_dir: Path | None = None) -> dict[str, Any]:
@@ -681,7 +680,7 @@ def _html(reports: Sequence[StudyReport], paper: Mapping[str, Any]) -> str:
         if m["header"] != reports[0].manifest["header"]:
             parts.append("<div class='header'>" + "<br>".join(esc(x) for x in m["header"]) + "</div>")
         if rep.stale:
-            parts.append(f"<div class='header'><b>Stale:</b> {esc(rep.stale)}</div>")
+            parts.append(f"<div class='header'><b>Demonstrator:</b> {esc(rep.stale)}</div>")
         parts.append(f"<p>Command: <code>{esc(m.get('command') or '')}</code><br>Cells {m['cells_done']}/"
                      f"{m['cells_total']}{'' if m.get('complete') else ' (incomplete)'}; updated {esc(m['updated'])}"
                      + (f"<br>Paper setting: {esc(source.get('setting', ''))}" if source else "") + "</p>")

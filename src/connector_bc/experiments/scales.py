@@ -146,7 +146,7 @@ SCALES: dict[str, Scale] = {
             "Table I: small_cnn with its three readouts (spatial_softmax, flatten, gap) and resnet18 at 64 px "
             "(random init) instead of the 25 pretrained torchvision backbones",
             "Table IV: 108 demos (3x6x6) and N = 10 per connector instead of 300 (3x10x10) and N = 30, as the "
-            "car-door studies; a 300-demo cell costs about 2x, so 5 connectors x 3 seeds fit a session",
+            "car-door studies (a 300-demo cell costs about 2x as much)",
         ),
         connectors_grid="3,6,6", connectors_val=10,
     ),
