@@ -82,3 +82,17 @@ def test_never_reads_the_wrench_and_rejects_bad_config():
     for field, value in (("smoothing", 0.0), ("lead_s", -1.0), ("refocus", 0.0), ("settle_steps", 0)):
         with pytest.raises(ValueError, match=field):
             HumanLikeExpertConfig(**{field: value})
+
+
+def test_the_registry_makes_both_demonstrators_and_names_the_known_ones():
+    from connector_bc.demos.demonstrators import DEFAULT_DEMONSTRATOR, DEMONSTRATORS, make_demonstrator
+    from connector_bc.demos.expert_v1 import HumanLikeExpertV1
+
+    class Env:
+        unwrapped = type("U", (), {"spec_connector": load_connector("D")})()
+
+    assert DEFAULT_DEMONSTRATOR == "human-like-1" and set(DEMONSTRATORS) == {"human-like-1", "human-like-2"}
+    assert isinstance(make_demonstrator("human-like-1", Env()), HumanLikeExpertV1)
+    assert isinstance(make_demonstrator("human-like-2", Env()), HumanLikeExpert)
+    with pytest.raises(ValueError, match="human-like-1, human-like-2"):
+        make_demonstrator("robot-like", Env())
