@@ -81,3 +81,21 @@ def test_format_version_zero_is_refused(store_path):
     with pytest.raises(StoreError, match="format_version = 0"):
         DemoStore.open(store_path)
     assert any("format_version: 0" in p for p in validate_store(store_path).problems)
+
+
+def test_a_v1_store_with_unwritten_all_zero_chunks_is_accepted_and_upgraded(store_path):
+    """Before format 2 zarr did not write all-zero chunks (the `attempt` column of a store with no
+    retries): such a store must still validate and train, and the upgrade writes the chunks."""
+    import zarr
+
+    chunk = store_path / "meta" / "episodes" / "attempt" / "c" / "0"
+    chunk.unlink()
+    root = zarr.open_group(store_path, mode="r+")
+    del root["meta/episodes/checksum"]
+    root.attrs["format_version"] = 1
+    report = validate_store(store_path)
+    assert report.ok and any("absent on disk" in n for n in report.notes), report
+    check_store(store_path)  # train accepts it
+    DemoStore.open(store_path, mode="a")  # upgrade: writes the absent chunk, adds checksums
+    assert chunk.is_file()
+    assert validate_store(store_path, deep=True).ok

@@ -157,6 +157,15 @@ class DemoStore:
         """Add the per-episode checksums of a v1 store (from its data as it is now)."""
         from connector_bc.data.integrity import episode_checksum
 
+        from connector_bc.data.integrity import committed_arrays, missing_chunks
+
+        # v1 did not write all-zero chunks; from v2 on an absent chunk means damage, so write them
+        for name, rows in committed_arrays(self._root, self.n_steps, self.n_episodes).items():
+            arr = self._root[name].with_config({"write_empty_chunks": True})
+            step = arr.chunks[0]
+            for key in missing_chunks(self.path, arr, rows):
+                lo = int(key.split("/c/")[1].split("/")[0]) * step
+                arr[lo:min(lo + step, arr.shape[0])] = arr[lo:min(lo + step, arr.shape[0])]
         episodes = self._root["meta/episodes"]
         if "checksum" not in episodes:
             _create(episodes, "checksum", schema.EPISODE_FIELDS["checksum"], (), schema.META_CHUNK)

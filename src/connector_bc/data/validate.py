@@ -145,6 +145,13 @@ def _validate(path: Path, report: Report, deep: bool) -> None:
     missing: dict[str, str] = {}
     if ends is not None and all(g in root for g in ("meta/episodes", "meta/failed_attempts")):
         missing = fast_check(path, root, n_steps, n_episodes)
+        if isinstance(version, int) and version < 2:
+            # before format 2 zarr skipped writing all-zero chunks, so an absent chunk may be data
+            if missing:
+                report.notes.append(f"format v{version}: {len(missing)} array(s) have chunks absent on disk, which "
+                                    "read as zeros (v1 did not write all-zero chunks; opening the store for "
+                                    "appending writes them and adds checksums)")
+            missing = {}
         report.problems += list(missing.values())
 
     # data/<key>
