@@ -45,7 +45,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from connector_bc.connectors import ConnectorSpec
-from connector_bc.sim.frames import socket_to_tool_action
+from connector_bc.demos.expert_v1 import puck_output
 
 NAME = "human-like-2"
 """Its name in the registry (demos/demonstrators.py), part of every study dataset's key."""
@@ -252,12 +252,7 @@ class HumanLikeExpert:
         elif self.phase == APPROACH:
             push = float(np.clip((dz - c.hover + lead * velocity[2]) / c.axial_saturation, -1, 1))
 
-        phase = 2 * math.pi * c.wiggle_hz * self._t * self.dt + self._phase0
-        fx += c.wiggle_force * math.sin(phase)
-        yaw_t += c.wiggle_torque * math.sin(phase + math.pi / 2)
-        raw = socket_to_tool_action((fx, fy), push, yaw_t, dyaw)
-        raw = np.clip(raw, -c.max_deflection, c.max_deflection)
-        self._output = (1 - c.smoothing) * self._output + c.smoothing * raw
+        self._output = puck_output(c, self._t, self.dt, self._phase0, (fx, fy, push, yaw_t), dyaw, self._output)
         return self._output.astype(np.float32)
 
 

@@ -1,5 +1,7 @@
-"""Demonstrator ``human-like-1``, the default: the first human-like scripted demonstrator, kept
-verbatim so that its datasets (and every committed cell made from them) stay reproducible.
+"""Demonstrator ``human-like-1``, the default: the first human-like scripted demonstrator, kept as
+it was so that its datasets (and every committed cell made from them) stay reproducible. Its
+SpaceMouse output step (:func:`puck_output`) is shared with ``human-like-2``, with the same
+arithmetic: the same seeds give bit-identical actions.
 
 Issue 13 found that its gain makes the plug swing through the target about 10 times per demo on
 the small housings, and built ``human-like-2`` (``demos/expert.py``) with damped gains. Trained on
@@ -152,13 +154,22 @@ class HumanLikeExpertV1:
         else:
             push = float(np.clip((dz - c.hover) / c.axial_saturation, -1, 1))
 
-        phase = 2 * math.pi * c.wiggle_hz * self._t * self.dt + self._phase0
-        fx += c.wiggle_force * math.sin(phase)
-        yaw_t += c.wiggle_torque * math.sin(phase + math.pi / 2)
-        raw = socket_to_tool_action((fx, fy), push, yaw_t, dyaw)
-        raw = np.clip(raw, -c.max_deflection, c.max_deflection)
-        self._output = (1 - c.smoothing) * self._output + c.smoothing * raw
+        self._output = puck_output(c, self._t, self.dt, self._phase0, (fx, fy, push, yaw_t), dyaw, self._output)
         return self._output.astype(np.float32)
+
+
+def puck_output(c, step: int, dt: float, phase0: float, command: tuple[float, float, float, float], plug_yaw: float,
+                previous: np.ndarray) -> np.ndarray:
+    """What the SpaceMouse sends, shared by both demonstrators: the person's intended
+    ``(fx, fy, push, yaw torque)`` in the socket frame with the wiggle overlaid, turned into the tool
+    frame, saturated at ``max_deflection`` and smoothed by the hand (first-order, ``smoothing``)."""
+    fx, fy, push, yaw_t = command
+    phase = 2 * math.pi * c.wiggle_hz * step * dt + phase0
+    fx += c.wiggle_force * math.sin(phase)
+    yaw_t += c.wiggle_torque * math.sin(phase + math.pi / 2)
+    raw = socket_to_tool_action((fx, fy), push, yaw_t, plug_yaw)
+    raw = np.clip(raw, -c.max_deflection, c.max_deflection)
+    return (1 - c.smoothing) * previous + c.smoothing * raw
 
 
 def make_expert(env, seed: int = 0, config: HumanLikeExpertV1Config | None = None) -> HumanLikeExpertV1:
