@@ -41,19 +41,11 @@ def _usage() -> str:
 
 def _user_errors() -> tuple[type[BaseException], ...]:
     """What a user's input can cause: a bad value, path, spec, store, checkpoint or resume. Each
-    message already names the file, the field and the value; a traceback would only hide it."""
-    from connector_bc.connectors import SpecError
+    message already names the file, the field and the value; a traceback would only hide it.
+    SpecError, CheckpointError and ResumeMismatch are ValueErrors; StoreError is not."""
     from connector_bc.data.store import StoreError
 
-    errors: list[type[BaseException]] = [ValueError, FileNotFoundError, FileExistsError, NotADirectoryError,
-                                         SpecError, StoreError]
-    try:
-        from connector_bc.policy.checkpoint import CheckpointError
-
-        errors.append(CheckpointError)
-    except ImportError:  # pragma: no cover - torch missing: the command itself will say so
-        pass
-    return tuple(errors)
+    return (ValueError, FileNotFoundError, FileExistsError, NotADirectoryError, StoreError)
 
 
 def main(argv: list[str] | None = None) -> int:

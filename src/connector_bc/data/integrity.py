@@ -37,15 +37,20 @@ def episode_checksum(data: Mapping[str, np.ndarray]) -> str:
     return digest.hexdigest()
 
 
-def missing_chunks(root_path: Path, arr: zarr.Array, rows: int) -> list[str]:
-    """Chunk keys (relative to the store root) that cover rows [0, rows) of ``arr`` and are not on disk."""
+def missing_chunk_coords(root_path: Path, arr: zarr.Array, rows: int) -> list[tuple[int, ...]]:
+    """Grid coordinates of the chunks that cover rows [0, rows) of ``arr`` and are not on disk."""
     if rows <= 0:
         return []
     grid = [range(math.ceil(rows / arr.chunks[0]))] + [range(math.ceil(s / c)) for s, c in
                                                        zip(arr.shape[1:], arr.chunks[1:], strict=True)]
     encode = arr.metadata.chunk_key_encoding.encode_chunk_key
-    return [f"{arr.path}/{encode(coords)}" for coords in product(*grid)
-            if not (root_path / arr.path / encode(coords)).is_file()]
+    return [coords for coords in product(*grid) if not (root_path / arr.path / encode(coords)).is_file()]
+
+
+def missing_chunks(root_path: Path, arr: zarr.Array, rows: int) -> list[str]:
+    """Chunk keys (relative to the store root) that cover rows [0, rows) of ``arr`` and are not on disk."""
+    encode = arr.metadata.chunk_key_encoding.encode_chunk_key
+    return [f"{arr.path}/{encode(coords)}" for coords in missing_chunk_coords(root_path, arr, rows)]
 
 
 def committed_arrays(root: zarr.Group, n_steps: int, n_episodes: int) -> dict[str, int]:
@@ -107,4 +112,5 @@ def deep_check(root: zarr.Group, ends: np.ndarray, checksums: np.ndarray | None)
     return problems
 
 
-__all__ = ["committed_arrays", "deep_check", "episode_checksum", "fast_check", "first_line", "missing_chunks"]
+__all__ = ["committed_arrays", "deep_check", "episode_checksum", "fast_check", "first_line", "missing_chunk_coords",
+           "missing_chunks"]

@@ -155,17 +155,15 @@ class DemoStore:
 
     def _upgrade_to_v2(self) -> None:
         """Add the per-episode checksums of a v1 store (from its data as it is now)."""
-        from connector_bc.data.integrity import episode_checksum
-
-        from connector_bc.data.integrity import committed_arrays, missing_chunks
+        from connector_bc.data.integrity import committed_arrays, episode_checksum, missing_chunk_coords
 
         # v1 did not write all-zero chunks; from v2 on an absent chunk means damage, so write them
         for name, rows in committed_arrays(self._root, self.n_steps, self.n_episodes).items():
             arr = self._root[name].with_config({"write_empty_chunks": True})
             step = arr.chunks[0]
-            for key in missing_chunks(self.path, arr, rows):
-                lo = int(key.split("/c/")[1].split("/")[0]) * step
-                arr[lo:min(lo + step, arr.shape[0])] = arr[lo:min(lo + step, arr.shape[0])]
+            for coords in missing_chunk_coords(self.path, arr, rows):
+                rows_of_chunk = slice(coords[0] * step, min((coords[0] + 1) * step, arr.shape[0]))
+                arr[rows_of_chunk] = arr[rows_of_chunk]  # reads the fill value, writes it as a real chunk
         episodes = self._root["meta/episodes"]
         if "checksum" not in episodes:
             _create(episodes, "checksum", schema.EPISODE_FIELDS["checksum"], (), schema.META_CHUNK)

@@ -81,7 +81,9 @@ def validate_store(path: str | Path, deep: bool = False) -> Report:
     try:
         _validate(path, report, deep)
     except Exception as exc:  # noqa: BLE001 - a damaged chunk of the metadata: one line, never a traceback
-        report.problems.append(f"{path}: unreadable ({type(exc).__name__}: {str(exc).strip().splitlines()[0][:200]})")
+        from connector_bc.data.integrity import first_line
+
+        report.problems.append(f"{path}: unreadable ({first_line(exc)})")
     return report
 
 

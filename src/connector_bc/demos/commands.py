@@ -9,6 +9,8 @@ from typing import Any, Literal
 
 import tyro
 
+from connector_bc.demos.demonstrators import DEFAULT_DEMONSTRATOR
+
 ENV_ID = "connector_bc/ConnectorInsertion-v0"
 
 
@@ -32,7 +34,7 @@ class CollectArgs:
     setup: Literal["car_door", "positioning"] | None = None
     """The hardware setup to simulate; default: the env's default for the connector."""
     teleop: Literal["expert", "spacemouse", "keyboard"] = "expert"
-    demonstrator: str = "human-like-1"
+    demonstrator: str = DEFAULT_DEMONSTRATOR
     """--teleop expert: which scripted demonstrator (demos/demonstrators.py): human-like-1 (default) or
     human-like-2."""
     """Who drives: the scripted human-like expert, a SpaceMouse or the keyboard (both need a display)."""
@@ -95,7 +97,7 @@ def make_env(connector: str, setup: str | None, image_size: int, seed: int) -> A
     return gym.make(ENV_ID, **kwargs)
 
 
-def make_expert(env: Any, seed: int, demonstrator: str = "human-like-1"):
+def make_expert(env: Any, seed: int, demonstrator: str = DEFAULT_DEMONSTRATOR):
     from connector_bc.demos.demonstrators import make_demonstrator
 
     return make_demonstrator(demonstrator, env, seed)

@@ -31,9 +31,10 @@ from connector_bc.demos.demonstrators import DEFAULT_DEMONSTRATOR, check_demonst
 from connector_bc.policy.latency import inference_latency
 from connector_bc.training.config import TrainConfig
 
-LEGACY_DEMONSTRATOR = DEFAULT_DEMONSTRATOR
+LEGACY_DEMONSTRATOR = "human-like-1"
 """The demonstrator of cells whose dataset spec has no ``demonstrator`` field. It is left out of the
-key for this one, so that every cell made before the field existed keeps its key."""
+key for this one, so that every cell made before the field existed keeps its key (whatever the
+default becomes later)."""
 
 
 def _spec_dict(spec: DatasetSpec) -> dict[str, Any]:

@@ -104,8 +104,8 @@ class StudyReport:
     figure: Path | None = None
     notes: list[str] = field(default_factory=list)
     claims: list[Claim] = field(default_factory=list)
-    stale: str = ""
-    """Which non-default demonstrator made the cells, or '' (see :func:`stale_note`)."""
+    demonstrator_note: str = ""
+    """Which non-default demonstrator made the cells, or '' (see :func:`demonstrator_note`)."""
 
 
 def _claim(paper: Mapping[str, Any], cid: str, verdict: str, detail: str) -> Claim:
@@ -593,7 +593,7 @@ def _markdown(rep: StudyReport, paper: Mapping[str, Any]) -> str:
     source = paper.get(m["source"], {}) if m["source"] != "claims" else {}
     lines = [f"# {rep.title}" + (f" ({source.get('name')})" if source else ""), ""]
     lines += [f"> {line}" if not line.startswith("-") else f"> {line}" for line in m["header"]]
-    lines += [f"> **Demonstrator:** {rep.stale}" for _ in [0] if rep.stale]
+    lines += [f"> **Demonstrator:** {rep.demonstrator_note}" for _ in [0] if rep.demonstrator_note]
     lines += ["", f"Command: `{m['command']}`" if m.get("command") else "",
               f"Cells: {m['cells_done']}/{m['cells_total']} done" + ("" if m.get("complete") else " (incomplete)")
               + (f"; blocked: {m['blocked']}" if m.get("blocked") else "") + f"; updated {m['updated']}.", ""]
@@ -608,7 +608,7 @@ def _markdown(rep: StudyReport, paper: Mapping[str, Any]) -> str:
     return "\n".join(lines).replace("\n\n\n", "\n\n") + "\n"
 
 
-def stale_note(manifest: Mapping[str, Any], results: Mapping[str, Any]) -> str:
+def demonstrator_note(manifest: Mapping[str, Any], results: Mapping[str, Any]) -> str:
     """A line when a study's cells came from a demonstrator other than the default ('' when not),
     so that results of two demonstrators are never read as one."""
     from connector_bc.demos.demonstrators import DEFAULT_DEMONSTRATOR
@@ -642,7 +642,7 @@ def write_report(out: Path, names: Sequence[str] | None = None, report_dir: Path
     reports = []
     for name, manifest in manifests.items():
         rep = RENDERERS[name](manifest, results, paper, report_dir)
-        rep.stale = stale_note(manifest, results)
+        rep.demonstrator_note = demonstrator_note(manifest, results)
         (report_dir / f"{name}.md").write_text(_markdown(rep, paper))
         rep.table.write_csv(report_dir / f"{name}.csv")
         reports.append(rep)
@@ -679,8 +679,8 @@ def _html(reports: Sequence[StudyReport], paper: Mapping[str, Any]) -> str:
                      + "</h2>")
         if m["header"] != reports[0].manifest["header"]:
             parts.append("<div class='header'>" + "<br>".join(esc(x) for x in m["header"]) + "</div>")
-        if rep.stale:
-            parts.append(f"<div class='header'><b>Demonstrator:</b> {esc(rep.stale)}</div>")
+        if rep.demonstrator_note:
+            parts.append(f"<div class='header'><b>Demonstrator:</b> {esc(rep.demonstrator_note)}</div>")
         parts.append(f"<p>Command: <code>{esc(m.get('command') or '')}</code><br>Cells {m['cells_done']}/"
                      f"{m['cells_total']}{'' if m.get('complete') else ' (incomplete)'}; updated {esc(m['updated'])}"
                      + (f"<br>Paper setting: {esc(source.get('setting', ''))}" if source else "") + "</p>")

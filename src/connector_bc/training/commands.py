@@ -11,7 +11,7 @@ from connector_bc.training.config import TrainConfig
 
 
 def train(argv: list[str], prog: str) -> int:
-    cfg = tyro.cli(TrainConfig, args=argv, prog=prog).check()
+    cfg = tyro.cli(TrainConfig, args=argv, prog=prog)
     from connector_bc.evaluation.report import console, print_run_table
     from connector_bc.evaluation.runs import evaluate_runs
     from connector_bc.training.trainer import TrainingInterrupted, train_run
