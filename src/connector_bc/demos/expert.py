@@ -26,8 +26,9 @@ person at the puck does:
 **Why these gains.** The plant is an integrator (the force controller turns a target force into a
 speed: 20 mm/s at full scale), seen through 150 ms of lag and the 0.14 s smoothing of the hand.
 McRuer's crossover model says a person sets their gain so that such a loop crosses over with a
-comfortable phase margin. At 4 mm for full deflection (the first version of this demonstrator)
-the loop crosses at about 5 rad/s with a 12° margin: on the small housings the plug swung through
+comfortable phase margin. By a linear estimate (an integrator behind a 150 ms delay and a 0.14 s
+first-order lag, saturation ignored; not a measurement), at 4 mm for full deflection (the first
+version of this demonstrator) the loop crosses at about 5 rad/s with a 12° margin: on the small housings the plug swung through
 the target about 10 times per demo before it entered (issue 13's diagnosis), and the demos
 taught BC to push while swinging. At 8 mm with a 0.15 s lead it crosses at about 2.5 rad/s with a
 margin above 50°: one overshoot at most, then it settles.
