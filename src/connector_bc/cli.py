@@ -62,6 +62,9 @@ def main(argv: list[str] | None = None) -> int:
     module_name, func_name, _ = COMMANDS[name]
     func = getattr(importlib.import_module(module_name), func_name)
     try:
+        from connector_bc.sim.realism import fold_factor_flags
+
+        rest = fold_factor_flags(rest)  # --realism.FACTOR on|off -> one --realism SPEC
         result = func(rest, prog=f"connector-bc {name}")
     except KeyboardInterrupt:
         if debug:

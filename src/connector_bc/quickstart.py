@@ -28,6 +28,9 @@ class QuickstartArgs:
     trials: int = 30
     """J unseen test trials."""
     seed: int = 0
+    realism: str = "ideal"
+    """The twin's realism profile (sim/realism.py): ideal | hardware. Each profile gets its own
+    dataset and run under OUT."""
     scripted: bool = False
     """Only print the scripted controllers (expert, blind) on every connector and setup."""
 
@@ -36,8 +39,9 @@ def _scripted(args: QuickstartArgs) -> int:
     from connector_bc.evaluation.report import print_table
     from connector_bc.evaluation.scripted_table import scripted_table
 
-    rows = scripted_table(trials=args.trials, seed=args.seed)
-    print_table(rows, f"scripted controllers, {args.trials} random start poses each (seed {args.seed})")
+    rows = scripted_table(trials=args.trials, seed=args.seed, realism=args.realism)
+    print_table(rows, f"scripted controllers, {args.trials} random start poses each (seed {args.seed}), "
+                      f"realism {rows[0]['realism']}")
     return 0
 
 
@@ -53,12 +57,17 @@ def quickstart(argv: list[str], prog: str) -> int:
     from connector_bc.policy.presets import get_preset
 
     out = console()
-    data, run, videos = args.out / "car_door_108.zarr", args.out / "run_cpu_seed0", args.out / "videos"
+    from connector_bc.sim.realism import resolve_realism
+
+    realism = resolve_realism(args.realism).spec
+    tag = "" if realism == "ideal" else "_" + realism.replace(":", "_").replace(",", "_").replace("=", "-")
+    data, run, videos = (args.out / f"car_door_108{tag}.zarr", args.out / f"run_cpu_seed0{tag}",
+                         args.out / f"videos{tag}")
     image_size = get_preset("cpu").image_size
     start = time.perf_counter()
     out.rule("1/3 collect: car_door, grid 3x6x6 (108 demos) + 10 validation demos")
     collect = ["collect", "--connector", "car_door", "--grid", "3,6,6", "--out", str(data),
-               "--image-size", str(image_size), "--seed", str(args.seed)]
+               "--image-size", str(image_size), "--seed", str(args.seed), "--realism", realism]
     rc = main(collect + (["--resume"] if data.exists() else []))
     if rc:
         return rc
@@ -70,7 +79,7 @@ def quickstart(argv: list[str], prog: str) -> int:
     out.rule(f"3/3 evaluate: {args.trials} unseen start poses")
     result = evaluate_runs(run, args.trials, video_dir=videos)
     (args.out / "result.json").write_text(json.dumps(result, indent=2))
-    print_run_table(result, f"car_door, cpu preset, seed {args.seed}: {args.trials} unseen trials")
+    print_run_table(result, f"car_door, cpu preset, seed {args.seed}, realism {realism}: {args.trials} unseen trials")
     minutes = (time.perf_counter() - start) / 60
     out.print(f"done in {minutes:.1f} min. Loss curve: {run / 'loss_curve.png'}; TensorBoard: "
               f"tensorboard --logdir {run / 'tensorboard'}; videos: {videos}/ (every failure and one success); "

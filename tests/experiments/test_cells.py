@@ -2,6 +2,7 @@
 
 import dataclasses
 import json
+from pathlib import Path
 
 import pytest
 
@@ -20,10 +21,19 @@ def test_key_is_stable_and_depends_only_on_the_config():
     cell = bc_cell(CPU, car_door_108(CPU), 0, history=5, horizon=1)
     # a golden value: changing it silently would orphan every committed cell result. The dataset
     # spec's demonstrator field (issue 13) is left out of the key for the default, human-like-1
-    assert cell.data.demonstrator == "human-like-1"
-    assert cell.key == stable_hash(cell.config()) == "e9e1276d8ce04b56"
-    other = dataclasses.replace(cell, data=dataclasses.replace(cell.data, demonstrator="human-like-2"))
-    assert other.key == "598b223eb8389af6" and other.data.name != cell.data.name
+    assert cell.data.demonstrator == "human-like-1" and cell.data.images == 2 and cell.data.realism == "ideal"
+    assert cell.key == stable_hash(cell.config()) == "311340b1c79b7a5f"
+    # the grey-level bug's image format 1 and the ideal profile are left out: old cells keep their keys
+    legacy = dataclasses.replace(cell, data=dataclasses.replace(cell.data, images=1))
+    assert legacy.key == "e9e1276d8ce04b56"
+    assert cell_from_config(json.loads(json.dumps(legacy.config()))).key == legacy.key
+    other = dataclasses.replace(legacy, data=dataclasses.replace(legacy.data, demonstrator="human-like-2"))
+    assert other.key == "598b223eb8389af6" and other.data.name != legacy.data.name
+    hardware = bc_cell(CPU.with_overrides(realism="hardware"), car_door_108(CPU.with_overrides(realism="hardware")),
+                       0, history=5, horizon=1)
+    assert hardware.data.realism == "hardware" and hardware.data.demonstrator == "human-like-2"
+    assert hardware.key != cell.key and hardware.data.name != cell.data.name
+    assert "--realism" in hardware.data.collect_argv(Path("x.zarr"))
     assert bc_cell(CPU, car_door_108(CPU), 0, history=5, horizon=1).key == cell.key
     assert dataclasses.replace(cell, latency_steps=3).key == cell.key  # a measurement budget, not config
     assert dataclasses.replace(cell, seed=1).key != cell.key

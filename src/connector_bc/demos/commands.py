@@ -9,8 +9,6 @@ from typing import Any, Literal
 
 import tyro
 
-from connector_bc.demos.demonstrators import DEFAULT_DEMONSTRATOR
-
 ENV_ID = "connector_bc/ConnectorInsertion-v0"
 
 
@@ -34,9 +32,13 @@ class CollectArgs:
     setup: Literal["car_door", "positioning"] | None = None
     """The hardware setup to simulate; default: the env's default for the connector."""
     teleop: Literal["expert", "spacemouse", "keyboard"] = "expert"
-    demonstrator: str = DEFAULT_DEMONSTRATOR
-    """--teleop expert: which scripted demonstrator (demos/demonstrators.py): human-like-1 (default) or
-    human-like-2."""
+    demonstrator: str | None = None
+    """--teleop expert: which scripted demonstrator (demos/demonstrators.py): human-like-1 or
+    human-like-2. Default: human-like-1 under ideal, human-like-2 when the profile's operator factor is
+    on (human-like-1 reads the wrench, which a SpaceMouse user never feels)."""
+    realism: str = "ideal"
+    """Realism profile of the twin (sim/realism.py): ideal | hardware, with --realism.FACTOR on|off
+    for one factor. Recorded in the store; `evaluate` uses it by default."""
     """Who drives: the scripted human-like expert, a SpaceMouse or the keyboard (both need a display)."""
     image_size: int | None = None
     """Camera image side, px; default: the --preset's input size, else 96 (the cpu preset)."""
@@ -61,9 +63,17 @@ class CollectArgs:
     def check(self) -> CollectArgs:
         """Refuse bad values before anything is created (an empty store left behind is lost work).
         Called after parsing: tyro would box a ``__post_init__`` error in many lines."""
-        from connector_bc.demos.demonstrators import check_demonstrator
+        from connector_bc.demos.demonstrators import check_demonstrator, default_demonstrator
+        from connector_bc.sim.realism import resolve_realism
 
-        check_demonstrator(self.demonstrator)
+        profile = resolve_realism(self.realism)
+        self.realism = profile.spec
+        self.demonstrator = check_demonstrator(self.demonstrator or default_demonstrator(profile))
+        from connector_bc.demos.demonstrators import READS_WRENCH
+
+        if self.demonstrator in READS_WRENCH and profile.operator.enabled:
+            raise ValueError(f"--demonstrator {self.demonstrator}: reads the F/T wrench, which a SpaceMouse user "
+                             f"never feels; --realism {profile.spec} has the operator factor on: use human-like-2")
         at_least = {"max_attempts": 1, "demos": 1, "val": 0, "test": 0, "rotations_per_cell": 1, "image_size": 16}
         for name, low in at_least.items():
             value = getattr(self, name)
@@ -86,26 +96,29 @@ def _planner_config(args: CollectArgs):
     )
 
 
-def make_env(connector: str, setup: str | None, image_size: int, seed: int) -> Any:
+def make_env(connector: str, setup: str | None, image_size: int, seed: int, realism: str = "ideal") -> Any:
     import gymnasium as gym
 
     import connector_bc.sim  # noqa: F401 - registers the env
 
-    kwargs: dict[str, Any] = {"connector": connector, "image_size": image_size, "seed": seed}
+    kwargs: dict[str, Any] = {"connector": connector, "image_size": image_size, "seed": seed, "realism": realism}
     if setup is not None:
         kwargs["setup"] = setup
     return gym.make(ENV_ID, **kwargs)
 
 
-def make_expert(env: Any, seed: int, demonstrator: str = DEFAULT_DEMONSTRATOR):
+def make_expert(env: Any, seed: int, demonstrator: str | None = None):
     from connector_bc.demos.demonstrators import make_demonstrator
 
-    return make_demonstrator(demonstrator, env, seed)
+    from connector_bc.demos.demonstrators import default_demonstrator
+
+    return make_demonstrator(demonstrator or default_demonstrator(env.unwrapped.realism), env, seed)
 
 
 def _open_store(args: CollectArgs, planner_cfg, spec: Any, setup: str):
     from connector_bc.connectors import spec_attrs
     from connector_bc.data.store import DemoStore
+    from connector_bc.sim.realism import realism_attrs, resolve_realism
     from connector_bc.demos.planner import PlannerConfig, plan_start_poses
 
     if args.out.exists():
@@ -116,8 +129,9 @@ def _open_store(args: CollectArgs, planner_cfg, spec: Any, setup: str):
         attrs = store.attrs
         mismatch = [
             f"{name}: store has {attrs.get(name)!r}, asked for {value!r}"
-            for name, value in (("connector", spec.name), ("image_size", [args.image_size] * 2), ("setup", setup))
-            if attrs.get(name) != value
+            for name, value in (("connector", spec.name), ("image_size", [args.image_size] * 2), ("setup", setup),
+                                ("realism", args.realism))
+            if attrs.get(name, "ideal" if name == "realism" else None) != value
         ]
         if planner_cfg is not None and saved is not None and PlannerConfig.from_dict(saved) != planner_cfg:
             mismatch.append(f"planner: store has {saved}, asked for {planner_cfg.to_dict()}")
@@ -131,7 +145,7 @@ def _open_store(args: CollectArgs, planner_cfg, spec: Any, setup: str):
         image_size=(args.image_size, args.image_size),
         attrs={"connector": spec.name, "setup": setup, "control_hz": 20, "teleop": args.teleop, "seed": args.seed,
                "demonstrator": args.demonstrator if args.teleop == "expert" else args.teleop,
-               **spec_attrs(spec)},
+               **spec_attrs(spec), **realism_attrs(resolve_realism(args.realism))},
     )
     poses = plan_start_poses(spec, planner_cfg)
     store.set_start_poses(poses.as_dict(), planner_cfg.to_dict())
@@ -181,7 +195,7 @@ def collect(argv: list[str], prog: str) -> int:
         return 2
 
     spec = load_connector(args.connector)
-    env = make_env(args.connector, args.setup, args.image_size, args.seed)
+    env = make_env(args.connector, args.setup, args.image_size, args.seed, args.realism)
     setup = args.setup or str(getattr(env.unwrapped, "setup", None) or "car_door")
     try:
         store = _open_store(args, planner_cfg, spec, setup)

@@ -19,6 +19,8 @@ DEMONSTRATORS: dict[str, str] = {
     "human-like-1": "connector_bc.demos.expert_v1",
     "human-like-2": "connector_bc.demos.expert",
 }
+READS_WRENCH = {"human-like-1"}
+"""Demonstrators that detect jams from the F/T wrench: refused when the operator factor is on."""
 
 
 def check_demonstrator(name: str) -> str:
@@ -30,7 +32,18 @@ def check_demonstrator(name: str) -> str:
 def make_demonstrator(name: str, env, seed: int = 0):
     """A Controller (``reset``, ``select_action(obs, info)``) for ``env`` (may be wrapped)."""
     module = importlib.import_module(DEMONSTRATORS[check_demonstrator(name)])
+    realism = getattr(env.unwrapped, "realism", None)
+    if name in READS_WRENCH and realism is not None and realism.operator.enabled:
+        raise ValueError(f"--demonstrator {name!r} reads the F/T wrench, which a SpaceMouse user never feels; "
+                         f"under --realism {realism.spec} (operator factor on) use {', '.join(sorted(set(DEMONSTRATORS) - READS_WRENCH))}")
     return module.make_expert(env, seed=seed)
 
 
-__all__ = ["DEFAULT_DEMONSTRATOR", "DEMONSTRATORS", "check_demonstrator", "make_demonstrator"]
+def default_demonstrator(realism) -> str:
+    """The default for a realism profile: ``human-like-2`` when the operator factor is on (a person
+    who feels no force), else ``DEFAULT_DEMONSTRATOR``."""
+    return "human-like-2" if realism.operator.enabled else DEFAULT_DEMONSTRATOR
+
+
+__all__ = ["DEFAULT_DEMONSTRATOR", "DEMONSTRATORS", "READS_WRENCH", "check_demonstrator", "default_demonstrator",
+           "make_demonstrator"]

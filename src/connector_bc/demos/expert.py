@@ -89,6 +89,10 @@ class HumanLikeExpertConfig:
     backoff_steps: int = 8
     refocus: float = 0.5
     search_step: float = 0.5  # fraction of the clearance
+    tremor: float = 0.0
+    """Amplitude of the hand's tremor on the lateral deflection (0: none; the ``hardware`` profile's
+    operator sets it)."""
+    tremor_hz: float = 7.0
 
     def __post_init__(self) -> None:
         if not 0 < self.smoothing <= 1:
@@ -147,6 +151,8 @@ class HumanLikeExpert:
         self._aim = np.zeros(2)  # lateral offset of the aim point from the believed centre (search)
         self.jams = 0
         self.twists = 0
+        if c.tremor > 0:  # drawn only with a tremor, so that without one the demos stay as they were
+            self._tremor_phase = self.rng.uniform(0, 2 * math.pi, 2)
 
     def _yaw_sigmas(self) -> tuple[float, float]:
         """(bias, jitter) of the perceived yaw, rad."""
@@ -254,9 +260,29 @@ class HumanLikeExpert:
             push = float(np.clip((dz - c.hover + lead * velocity[2]) / c.axial_saturation, -1, 1))
 
         self._output = puck_output(c, self._t, self.dt, self._phase0, (fx, fy, push, yaw_t), dyaw, self._output)
+        if c.tremor > 0:
+            tremor = c.tremor * np.sin(2 * math.pi * c.tremor_hz * self._t * self.dt + self._tremor_phase)
+            # on the hand, not in the smoothed state: the next step starts from the intended deflection
+            return np.concatenate([np.clip(self._output[:2] + tremor, -1, 1), self._output[2:]]).astype(np.float32)
         return self._output.astype(np.float32)
 
 
+def operator_config(operator, base: HumanLikeExpertConfig | None = None) -> HumanLikeExpertConfig:
+    """``base`` with the perception, lag and tremor of a realism profile's ``operator`` factor
+    (``sim/realism.py``, which has the sources). Yaw is then judged directly (1-2°), not from the
+    corners: through a webcam the corners are a pixel wide."""
+    import dataclasses
+
+    return dataclasses.replace(
+        base or HumanLikeExpertConfig(), bias_lateral=operator.bias_lateral, jitter_lateral=operator.jitter_lateral,
+        yaw_from_corners=False, bias_yaw=operator.bias_yaw, jitter_yaw=operator.jitter_yaw,
+        lag_steps=operator.lag_steps, tremor=operator.tremor, tremor_hz=operator.tremor_hz)
+
+
 def make_expert(env, seed: int = 0, config: HumanLikeExpertConfig | None = None) -> HumanLikeExpert:
-    """The demonstrator for ``collect --teleop expert``: ``env`` may be wrapped; its spec is used."""
+    """The demonstrator for ``collect --teleop expert``: ``env`` may be wrapped; its spec is used,
+    and its realism profile's operator factor, when that is on."""
+    realism = getattr(env.unwrapped, "realism", None)
+    if realism is not None and realism.operator.enabled:
+        config = operator_config(realism.operator, config)
     return HumanLikeExpert(env.unwrapped.spec_connector, config=config, seed=seed)

@@ -23,6 +23,13 @@ class EvaluateArgs:
     """How a trained policy's chunk becomes actions (policy/execution.py): receding (the paper: the
     first action of every chunk), chunk:N (N actions per plan) or ensemble[:DECAY] (ACT's temporal
     ensembling)."""
+    realism: str | None = None
+    """Realism profile of the twin (sim/realism.py): ideal | hardware, with --realism.FACTOR on|off
+    for one factor. Default: a trained run's own profile (the one its dataset was collected under),
+    else ideal."""
+    other_realism: bool = False
+    """Evaluate a trained run under another --realism than its own (a domain shift; the result
+    records it)."""
     other_connector: bool = False
     """Evaluate a trained run on a --connector whose spec differs from the one it was trained on."""
     setup: Literal["car_door", "positioning"] | None = None
@@ -69,10 +76,10 @@ def evaluate(argv: list[str], prog: str) -> int:
     seed = 0 if args.seed is None else args.seed
     poses = random_start_poses(spec, args.trials, seed)
     result = evaluate_controller(factory, spec, setup, poses, image_size=image_size, seed=seed,
-                                 video_dir=args.video_dir, label=args.policy)
+                                 video_dir=args.video_dir, label=args.policy, realism=args.realism)
     result = {"policy": args.policy, "connector": spec.name, "setup": setup, "seed": seed,
               "image_size": image_size, **result}
-    print_table([result], f"evaluate: {args.trials} trials, seed {seed}")
+    print_table([result], f"evaluate: {args.trials} trials, seed {seed}, realism {result['realism']}")
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(result, indent=2))
@@ -107,8 +114,11 @@ def _evaluate_runs(args: EvaluateArgs, prog: str) -> int:
     from connector_bc.policy.execution import ExecutionConfig
 
     result = evaluate_runs(Path(args.policy), args.trials, args.seed, args.video_dir, spec=spec,
-                           execution=ExecutionConfig.parse(args.execution))
-    print_run_table(result, f"evaluate {args.policy}: {args.trials} trials per seed ({result['poses']})")
+                           execution=ExecutionConfig.parse(args.execution), realism=args.realism,
+                           other_realism=args.other_realism)
+    shift = " (domain shift: another profile than the run's)" if result["realism_shift"] else ""
+    print_run_table(result, f"evaluate {args.policy}: {args.trials} trials per seed ({result['poses']}), "
+                            f"realism {result['realism']}{shift}")
     if args.video_dir:
         console().print(f"videos: {args.video_dir}")
     if args.json:

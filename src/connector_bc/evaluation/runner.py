@@ -54,16 +54,18 @@ def evaluate_controller(
     video_dir: Path | None = None,
     progress: bool = True,
     label: str = "",
+    realism=None,
 ) -> dict[str, Any]:
     """Run one episode per start pose. With ``video_dir``, every failure and the first success are
-    written as MP4 videos with the wrench plot beside the frames."""
+    written as MP4 videos with the wrench plot beside the frames. ``realism``: a profile or spec
+    string (sim/realism.py; default ideal); the result records its spec."""
     from tqdm.auto import tqdm
 
     from connector_bc.evaluation.video import EpisodeVideo
     from connector_bc.sim.env import ConnectorInsertionEnv
     from connector_bc.sim.robot import SimRobot
 
-    env = ConnectorInsertionEnv(spec, setup, image_size=image_size,
+    env = ConnectorInsertionEnv(spec, setup, image_size=image_size, realism=realism,
                                 render_mode="rgb_array" if video_dir else None, render_size=320)
     robot = SimRobot(env, seed=seed)
     controller = make_controller(spec)
@@ -96,5 +98,6 @@ def evaluate_controller(
         env.close()
     summary = summarise(episodes)
     summary["max_penetration_mm"] = max_pen * 1e3
+    summary["realism"] = env.realism.spec
     summary["episodes"] = episodes
     return summary

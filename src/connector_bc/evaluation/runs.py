@@ -35,14 +35,21 @@ def run_dataset(run: Path):
 
 
 def evaluate_run(run: Path, trials: int, seed: int | None = None, video_dir: Path | None = None,
-                 progress: bool = True, spec=None, execution=None) -> dict[str, Any]:
+                 progress: bool = True, spec=None, execution=None, realism=None,
+                 other_realism: bool = False) -> dict[str, Any]:
     """``spec``: evaluate on this connector instead of the one embedded in the run (the caller
-    checked that it is meant). ``execution``: an ExecutionConfig (None: the paper's receding horizon)."""
+    checked that it is meant). ``execution``: an ExecutionConfig (None: the paper's receding horizon).
+    ``realism``: a profile or spec (None: the one the run's dataset was collected under); another
+    one than the run's needs ``other_realism`` and is recorded as a domain shift."""
     from connector_bc.connectors import spec_from_attrs
     from connector_bc.evaluation.runner import evaluate_controller, random_start_poses
     from connector_bc.policy.runtime import load_policy
+    from connector_bc.sim.realism import check_same_realism, realism_from_attrs, resolve_realism
 
     store, record = run_dataset(run)
+    trained_realism = realism_from_attrs(record["attrs"])
+    asked = trained_realism if realism is None else resolve_realism(realism)
+    shifted = check_same_realism(asked, trained_realism, str(run), other_realism)
     spec = spec or spec_from_attrs(record["attrs"], f"{run}/{DATASET_FILE}")
     setup = record["attrs"].get("setup", "car_door")
     if seed is None:
@@ -59,7 +66,9 @@ def evaluate_run(run: Path, trials: int, seed: int | None = None, video_dir: Pat
     controller = with_execution(policy, execution)
     result = evaluate_controller(lambda s: controller, spec, setup, poses, image_size=policy.config.image_size,
                                  seed=0 if seed is None else seed, video_dir=video_dir, progress=progress,
-                                 label=Path(run).name)
+                                 label=Path(run).name, realism=asked)
+    result["trained_realism"] = trained_realism.spec
+    result["realism_shift"] = shifted
     demo_steps = store.episode_lengths[store.split_indices("train")]
     result["mean_steps_demonstrations"] = float(np.mean(demo_steps))
     mean_bc = result["mean_steps_success"]
@@ -95,11 +104,14 @@ def aggregate(per_seed: list[dict[str, Any]]) -> dict[str, Any]:
 
 
 def evaluate_runs(path: Path, trials: int, seed: int | None = None, video_dir: Path | None = None,
-                  progress: bool = True, spec=None, execution=None) -> dict[str, Any]:
+                  progress: bool = True, spec=None, execution=None, realism=None,
+                  other_realism: bool = False) -> dict[str, Any]:
     runs = seed_runs(path)
     per_seed = []
     for run in runs:
         vdir = None if video_dir is None else Path(video_dir) / (run.name if len(runs) > 1 else "")
-        per_seed.append(evaluate_run(run, trials, seed, vdir, progress, spec=spec, execution=execution))
+        per_seed.append(evaluate_run(run, trials, seed, vdir, progress, spec=spec, execution=execution,
+                                     realism=realism, other_realism=other_realism))
     return {"policy": str(path), "connector": per_seed[0]["connector"], "setup": per_seed[0]["setup"],
-            "poses": per_seed[0]["poses"], **aggregate(per_seed), "per_seed": per_seed}
+            "poses": per_seed[0]["poses"], "realism": per_seed[0]["realism"],
+            "realism_shift": any(r["realism_shift"] for r in per_seed), **aggregate(per_seed), "per_seed": per_seed}

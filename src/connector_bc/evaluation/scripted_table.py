@@ -12,7 +12,7 @@ SETUP_NAMES = ("car_door", "positioning")
 
 
 def scripted_table(policies: tuple[str, ...] = ("expert", "blind"), trials: int = 50, seed: int = 0,
-                   connectors: list[str] | None = None, progress: bool = True) -> list[dict[str, Any]]:
+                   connectors: list[str] | None = None, progress: bool = True, realism=None) -> list[dict[str, Any]]:
     rows = []
     for name in connectors or available_connectors():
         spec = load_connector(name)
@@ -20,7 +20,8 @@ def scripted_table(policies: tuple[str, ...] = ("expert", "blind"), trials: int 
         for setup in SETUP_NAMES:
             for policy in policies:
                 result = evaluate_controller(controller_factory(policy), spec, setup, poses, image_size=32,
-                                             seed=seed, progress=progress, label=f"{policy} {name} {setup}")
+                                             seed=seed, progress=progress, label=f"{policy} {name} {setup}",
+                                             realism=realism)
                 result.pop("episodes")
                 rows.append({"policy": policy, "connector": name, "setup": setup, **result})
     return rows

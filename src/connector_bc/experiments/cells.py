@@ -29,8 +29,11 @@ from typing import Any, ClassVar
 
 from connector_bc.demos.demonstrators import DEFAULT_DEMONSTRATOR, check_demonstrator
 from connector_bc.policy.latency import inference_latency
+from connector_bc.sim.webcam import IMAGE_FORMAT
 from connector_bc.training.config import TrainConfig
 
+LEGACY_IMAGES = 1
+"""The image format of cells whose dataset spec has no ``images`` field (sim/webcam.IMAGE_FORMAT)."""
 LEGACY_DEMONSTRATOR = "human-like-1"
 """The demonstrator of cells whose dataset spec has no ``demonstrator`` field. It is left out of the
 key for this one, so that every cell made before the field existed keeps its key (whatever the
@@ -41,6 +44,10 @@ def _spec_dict(spec: DatasetSpec) -> dict[str, Any]:
     d = asdict(spec)
     if d["demonstrator"] == LEGACY_DEMONSTRATOR:
         del d["demonstrator"]
+    if d["realism"] == "ideal":  # keys from before realism profiles stay valid
+        del d["realism"]
+    if d["images"] == LEGACY_IMAGES:
+        del d["images"]
     return d
 
 CELL_FORMAT = 1
@@ -99,6 +106,11 @@ class DatasetSpec:
     rotations: str = "paired"
     demonstrator: str = DEFAULT_DEMONSTRATOR
     """The scripted demonstrator that collects it (demos/demonstrators.py)."""
+    realism: str = "ideal"
+    """The twin's realism profile spec (sim/realism.py); left out of the key when ideal."""
+    images: int = IMAGE_FORMAT
+    """The image pipeline's version (sim/webcam.py); 1, the version with the grey-level bug, is
+    left out of the key, so that the cells made with it keep theirs and are never reused."""
 
     @property
     def name(self) -> str:
@@ -109,7 +121,7 @@ class DatasetSpec:
         return ["collect", "--connector", self.connector, "--setup", self.setup, "--grid", self.grid,
                 "--val", str(self.val), "--test", str(self.test), "--image-size", str(self.image_size),
                 "--seed", str(self.seed), "--rotations", self.rotations, "--demonstrator", self.demonstrator,
-                "--out", str(out)]
+                "--realism", self.realism, "--out", str(out)]
 
 
 @contextlib.contextmanager
@@ -334,7 +346,7 @@ class BaselineCell:
             tick = time.perf_counter()
             result = evaluate_controller(controller_factory(self.policy, self.data.setup), spec, self.data.setup,
                                          poses, image_size=self.data.image_size, seed=0, progress=False,
-                                         label=self.policy)
+                                         label=self.policy, realism=self.data.realism)
         result["poses"] = "dataset test poses"
         return {"eval": _eval_fields(result),
                 "timing": {"collect_s": collect_s, "eval_s": time.perf_counter() - tick,
@@ -348,7 +360,7 @@ CELL_KINDS: dict[str, type] = {"bc": BCCell, "baseline": BaselineCell}
 def cell_from_config(config: dict[str, Any]) -> Cell:
     """Rebuild a cell from the ``config`` of its result JSON."""
     body = {k: v for k, v in config.items() if k not in ("kind", "format")}
-    body["data"] = DatasetSpec(**{"demonstrator": LEGACY_DEMONSTRATOR, **body["data"]})
+    body["data"] = DatasetSpec(**{"demonstrator": LEGACY_DEMONSTRATOR, "images": LEGACY_IMAGES, **body["data"]})
     try:
         cls = CELL_KINDS[config["kind"]]
     except KeyError:
@@ -381,10 +393,15 @@ def run_cell(cell: Cell, ctx: CellContext) -> dict[str, Any]:
     return result
 
 
+def cell_images(result: dict[str, Any]) -> int:
+    """The image format version a finished cell's dataset was rendered with."""
+    return result["config"]["data"].get("images", LEGACY_IMAGES)
+
+
 def cell_demonstrator(result: dict[str, Any]) -> str:
     """The demonstrator version a finished cell's dataset was collected with."""
     return result["config"]["data"].get("demonstrator", LEGACY_DEMONSTRATOR)
 
 
-__all__ = ["LEGACY_DEMONSTRATOR", "BCCell", "BaselineCell", "cell_demonstrator", "Cell", "CellContext", "CellTrainConfig", "DatasetSpec", "Paths",
+__all__ = ["LEGACY_DEMONSTRATOR", "LEGACY_IMAGES", "cell_images", "BCCell", "BaselineCell", "cell_demonstrator", "Cell", "CellContext", "CellTrainConfig", "DatasetSpec", "Paths",
            "cell_from_config", "ensure_dataset", "load_result", "load_results", "run_cell", "stable_hash"]

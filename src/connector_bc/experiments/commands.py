@@ -49,6 +49,9 @@ class StudyArgs:
     """Where the big files go (datasets/, runs/); default: OUT. Keep OUT small to commit it."""
     device: str = "auto"
     """Training device: auto | cpu | cuda."""
+    realism: str | None = None
+    """The twin's realism profile for every cell (sim/realism.py): ideal (default) | hardware, with
+    --realism.FACTOR on|off. Use a separate --out per profile: the report tables are per study."""
     random_init: bool = False
     """paper scale: random-init backbones instead of pretrained weights (printed as a reduction)."""
     dry_run: bool = False
@@ -105,7 +108,7 @@ def run(argv: list[str], prog: str, name: str) -> int:
     args = tyro.cli(StudyArgs, args=argv, prog=prog)
     try:
         scale = get_scale(args.scale).with_overrides(seeds=_seeds(args.seeds), trials=args.trials,
-                                                     random_init=args.random_init)
+                                                     random_init=args.random_init, realism=args.realism)
         studies = resolve_studies(name)
     except ValueError as exc:
         print(f"{prog}: {exc}", file=sys.stderr)

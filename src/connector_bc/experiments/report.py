@@ -105,7 +105,7 @@ class StudyReport:
     notes: list[str] = field(default_factory=list)
     claims: list[Claim] = field(default_factory=list)
     demonstrator_note: str = ""
-    """Which non-default demonstrator made the cells, or '' (see :func:`demonstrator_note`)."""
+    """Which non-default demonstrator made the cells and which were rendered with a stale image format, or '' (:func:`demonstrator_note`, :func:`images_note`)."""
 
 
 def _claim(paper: Mapping[str, Any], cid: str, verdict: str, detail: str) -> Claim:
@@ -567,7 +567,54 @@ def _claim_mse(paper, rows) -> Claim:
                   f"points of the best and ρ <= -0.7).")
 
 
+def _paper_point(paper, curve: str, x: int) -> float | None:
+    """Fig. 3's k sweep (h = 1) or Fig. 4's median over seeds at ``x``; None where the paper has none."""
+    if curve == "history":
+        f = paper["figure_3"]["history"]
+        return dict(zip(f["k"], f["mu_sr"])).get(x)
+    f = paper["figure_4"]
+    return dict(zip(f["m_text"], f["median"])).get(x)
+
+
+def _xy_report(manifest, results, paper, out: Path, by: str, title: str) -> StudyReport:
+    """One row per ``by`` value (a profile, or a curve), one column per x (k or m): μ_SR ± σ_SR."""
+    expected = _expected_seeds(manifest)
+    groups = group_results(manifest["entries"], results, (by, "x"))
+    labels = list(dict.fromkeys(e["role"][by] for e in manifest["entries"]))
+    xs = sorted({x for _, x in groups})
+    columns = [Column("row", by)] + [Column(f"x{x}", f"{'k' if by == 'row' else 'x'} = {x}") for x in xs]
+    rows = []
+    for label in labels:
+        row: dict[str, Any] = {"row": label}
+        for x in xs:
+            cells = groups.get((label, x))
+            if cells:
+                s = summarize(cells)
+                row[f"x{x}"] = f"{s['mu_sr']:.1f} ± {s['sigma_sr']:.1f} ({_seeds(s, expected)})"
+            elif (label, x) in groups:
+                row[f"x{x}"] = f"— (0/{expected})"
+        rows.append(row)
+    if by == "curve":
+        for curve in labels:
+            rows.append({"row": f"paper: {curve}", **{f"x{x}": _text(_paper_point(paper, curve, x)) for x in xs}})
+    notes = ["μ_SR ± σ_SR % over seeds (seeds done / expected in brackets); J test poses per seed as in the header."]
+    return StudyReport(manifest["study"], title, dict(manifest), Table(columns, rows), notes=notes)
+
+
+def report_realism(manifest, results, paper, out: Path) -> StudyReport:
+    rep = _xy_report(manifest, results, paper, out, "row", manifest.get("title", "realism"))
+    rep.notes.append("Paper (Fig. 3, h = 1): k = 1 30.0 %, k = 10 96.7 %. The ideal row shares its cells with the "
+                     "history-horizon study.")
+    return rep
+
+
+def report_calibration(manifest, results, paper, out: Path) -> StudyReport:
+    return _xy_report(manifest, results, paper, out, "curve", manifest.get("title", "calibration"))
+
+
 RENDERERS: dict[str, Callable[..., StudyReport]] = {
+    "realism": report_realism,
+    "calibration": report_calibration,
     "backbones": report_backbones,
     "history-horizon": report_history_horizon,
     "sensor": report_sensor,
@@ -593,7 +640,7 @@ def _markdown(rep: StudyReport, paper: Mapping[str, Any]) -> str:
     source = paper.get(m["source"], {}) if m["source"] != "claims" else {}
     lines = [f"# {rep.title}" + (f" ({source.get('name')})" if source else ""), ""]
     lines += [f"> {line}" if not line.startswith("-") else f"> {line}" for line in m["header"]]
-    lines += [f"> **Demonstrator:** {rep.demonstrator_note}" for _ in [0] if rep.demonstrator_note]
+    lines += [f"> **Data:** {rep.demonstrator_note}" for _ in [0] if rep.demonstrator_note]
     lines += ["", f"Command: `{m['command']}`" if m.get("command") else "",
               f"Cells: {m['cells_done']}/{m['cells_total']} done" + ("" if m.get("complete") else " (incomplete)")
               + (f"; blocked: {m['blocked']}" if m.get("blocked") else "") + f"; updated {m['updated']}.", ""]
@@ -623,6 +670,20 @@ def demonstrator_note(manifest: Mapping[str, Any], results: Mapping[str, Any]) -
     return "; ".join(parts) + f", not the default {DEFAULT_DEMONSTRATOR} (demos/demonstrators.py)."
 
 
+def images_note(manifest: Mapping[str, Any], results: Mapping[str, Any]) -> str:
+    """A line when cells were rendered with an older image pipeline than today's ('' when not):
+    format 1 had the grey-level bug of sim/webcam.IMAGE_FORMAT, so those results are stale."""
+    from connector_bc.experiments.cells import cell_images
+    from connector_bc.sim.webcam import IMAGE_FORMAT
+
+    done = [results[e["key"]] for e in manifest["entries"] if e["key"] in results]
+    old = sum(cell_images(r) < IMAGE_FORMAT for r in done)
+    if not old:
+        return ""
+    return (f"{old} of {len(done)} cells were rendered with image format 1, whose grey conversion wrapped around "
+            f"in uint8 (contrast squeezed 3.4x; fixed after commit 7586d7f, sim/webcam.py): stale, kept for the record.")
+
+
 def write_report(out: Path, names: Sequence[str] | None = None, report_dir: Path | None = None) -> dict[str, Any]:
     """Render the studies of ``out`` (all with a manifest, or ``names``) into ``report_dir``
     (default ``out/report``): <study>.md/.csv/[.png/.pdf] and index.html. Returns the paths."""
@@ -642,7 +703,8 @@ def write_report(out: Path, names: Sequence[str] | None = None, report_dir: Path
     reports = []
     for name, manifest in manifests.items():
         rep = RENDERERS[name](manifest, results, paper, report_dir)
-        rep.demonstrator_note = demonstrator_note(manifest, results)
+        rep.demonstrator_note = " ".join(filter(None, (demonstrator_note(manifest, results),
+                                                        images_note(manifest, results))))
         (report_dir / f"{name}.md").write_text(_markdown(rep, paper))
         rep.table.write_csv(report_dir / f"{name}.csv")
         reports.append(rep)

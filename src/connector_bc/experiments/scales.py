@@ -88,6 +88,8 @@ class Scale:
     cpus_per_cell: float = 1
     gpus_per_cell: float = 0
     """Ray resources per cell."""
+    realism: str = "ideal"
+    """The twin's realism profile for every cell (sim/realism.py); part of each dataset's key."""
     reductions: tuple[str, ...] = field(default=())
     """How this scale departs from the paper's protocol, one line each."""
 
@@ -95,7 +97,7 @@ class Scale:
         return self.backbones if self.backbones is not None else _torchvision_backbones()
 
     def with_overrides(self, *, seeds: tuple[int, ...] | None = None, trials: int | None = None,
-                       random_init: bool = False) -> Scale:
+                       random_init: bool = False, realism: str | None = None) -> Scale:
         """The scale with the command line's --seeds / --trials / --random-init; each departure
         from the paper is added to ``reductions``."""
         changes: dict = {}
@@ -106,6 +108,10 @@ class Scale:
         if trials is not None and trials != self.trials:
             changes["trials"] = trials
             notes.append(f"J = {trials} test trials per cell instead of {self.trials}")
+        if realism is not None:
+            from connector_bc.sim.realism import resolve_realism
+
+            changes["realism"] = resolve_realism(realism).spec  # the twin, not a departure from the paper
         if random_init and self.pretrained is not None:
             changes["pretrained"] = None
             notes.append("randomly initialised backbones instead of pretrained weights")
@@ -122,7 +128,7 @@ class Scale:
         init = f"pretrained {self.pretrained}" if self.pretrained else "random init"
         lines = [f"scale `{self.name}`: preset {self.preset}, {self.image_size} px, vision {vision} ({init}), "
                  f"seeds {','.join(map(str, self.seeds))}, J = {self.trials} test trials per cell, epochs "
-                 f"{self.epochs}, checkpoint selection by {self.select_by}"]
+                 f"{self.epochs}, checkpoint selection by {self.select_by}, realism profile {self.realism}"]
         if self.reductions:
             lines += ["reductions from the paper's protocol:"] + [f"- {r}" for r in self.reductions]
         else:

@@ -74,9 +74,13 @@ def grid_size(grid: str) -> int:
 
 def dataset(scale: Scale, connector: str, setup: str, grid: str, val: int, image_size: int | None = None,
             trials: int | None = None) -> DatasetSpec:
+    from connector_bc.demos.demonstrators import default_demonstrator
+    from connector_bc.sim.realism import resolve_realism
+
     return DatasetSpec(connector=connector, setup=setup, grid=grid, val=val,
                        test=max(scale.test_poses, trials or scale.trials),
-                       image_size=image_size or scale.image_size)
+                       image_size=image_size or scale.image_size, realism=scale.realism,
+                       demonstrator=default_demonstrator(resolve_realism(scale.realism)))
 
 
 def car_door_108(scale: Scale, image_size: int | None = None) -> DatasetSpec:
@@ -240,6 +244,41 @@ def _connectors(scale: Scale, state: Mapping[str, Any]) -> list[Entry]:
     return entries
 
 
+def realism_rows() -> list[tuple[str, str]]:
+    """(label, profile spec) of the realism study: ideal, hardware, hardware without each factor
+    alone, and ideal with each factor alone."""
+    from connector_bc.sim.realism import FACTORS
+
+    rows = [("ideal", "ideal"), ("hardware", "hardware")]
+    rows += [(f"hardware - {f}", f"hardware:{f}=off") for f in FACTORS]
+    rows += [(f"ideal + {f}", f"ideal:{f}=on") for f in FACTORS]
+    return rows
+
+
+def _realism(scale: Scale, state: Mapping[str, Any]) -> list[Entry]:
+    """k = 1 and k = 10 (h = 1, 108 car-door demos) under each profile of :func:`realism_rows`:
+    which factor makes history matter, and which costs the most success. The ideal row shares its
+    cells with the history-horizon study."""
+    entries = []
+    for label, spec in realism_rows():
+        data = car_door_108(dataclasses.replace(scale, realism=spec))
+        entries += [Entry(bc_cell(scale, data, seed, history=k, horizon=1), {"row": label, "realism": spec, "x": k})
+                    for k in (1, 10) for seed in scale.seeds]
+    return entries
+
+
+def _calibration(scale: Scale, state: Mapping[str, Any]) -> list[Entry]:
+    """The cheap proxy of Fig. 3 and Fig. 4 that the realism calibration matches (issue 14), under
+    the scale's profile: k = 1 and k = 10 at h = 1, and m = 10 and m = 50 demos (k = h = 10, subsets
+    of the 108-demo set), car door."""
+    data = car_door_108(scale)
+    entries = [Entry(bc_cell(scale, data, seed, history=k, horizon=1), {"curve": "history", "x": k})
+               for k in (1, 10) for seed in scale.seeds]
+    entries += [Entry(bc_cell(scale, data, seed, history=10, horizon=10, max_demos=m), {"curve": "demos", "x": m})
+                for m in (10, 50) for seed in scale.seeds]
+    return entries
+
+
 class StageBlocked(Exception):
     """A stage needs results of an earlier stage that are not all there (a cell failed)."""
 
@@ -254,10 +293,14 @@ STUDIES: dict[str, Study] = {
     "connectors": Study("connectors", "Connector geometries A-D (positioning setup) and the car door", "table_4",
                         (_connectors,)),
     "mse-vs-success": Study("mse-vs-success", "Validation MSE vs success over every cell", "claims", ()),
+    "realism": Study("realism", "Realism factors: k = 1 and k = 10 under each profile (car door, 108 demos)",
+                     "realism", (_realism,)),
+    "calibration": Study("calibration", "Calibration proxy of Fig. 3 (k = 1, 10) and Fig. 4 (m = 10, 50)",
+                         "calibration", (_calibration,)),
 }
 PAPER_ORDER: tuple[str, ...] = ("backbones", "history-horizon", "sensor", "heads", "demos", "connectors",
                                 "mse-vs-success")
-STUDY_NAMES: tuple[str, ...] = (*PAPER_ORDER, "paper")
+STUDY_NAMES: tuple[str, ...] = (*PAPER_ORDER, "realism", "calibration", "paper")
 
 
 def resolve_studies(name: str) -> list[Study]:

@@ -66,18 +66,22 @@ from gymnasium import spaces
 
 from connector_bc.connectors import ConnectorSpec, default_setup, load_connector
 from connector_bc.sim.force_controller import CartesianForceController, ForceControllerConfig
+from connector_bc.sim.ft_sensor import IDEAL_FORCE_NOISE, IDEAL_TORQUE_NOISE, FTSensorModel
+from connector_bc.sim.realism import RealismProfile, resolve_realism
 from connector_bc.sim.scene import SETUPS, TIMESTEP, build_scene
+from connector_bc.sim.webcam import WebcamModel, to_gray
 
 CONTROL_HZ = 20
 MAX_STEPS = 300
 FORCE_LIMIT = 50.0  # N: above this, a real housing or its latch would be damaged
-# Sensor noise per 500 Hz sample, white. The UR5e datasheet gives force precision 3.5 N and
-# torque precision 0.2 N·m; those bound the error, they are not a noise sigma. We take a noise
-# floor well inside those bounds.
-FORCE_NOISE_STD = 0.2  # N
-TORQUE_NOISE_STD = 0.005  # N·m
-SETTLE_TICKS = 20
-WRENCH_BOUND = 1000.0  # N or N·m: far beyond the force limit; the servos cannot produce more  # ticks to let the servos settle before the sensor is tared
+# Sensor noise per 500 Hz sample, white, in the controller's loop (and in the observation under
+# `ideal`). The UR5e datasheet gives force precision 3.5 N and torque precision 0.2 N·m; those bound
+# the error, they are not a noise sigma. We take a noise floor well inside those bounds; the
+# `hardware` profile's observation uses the datasheet's (sim/ft_sensor.py).
+FORCE_NOISE_STD = IDEAL_FORCE_NOISE  # N
+TORQUE_NOISE_STD = IDEAL_TORQUE_NOISE  # N·m
+SETTLE_TICKS = 20  # ticks to let the servos settle before the sensor is tared
+WRENCH_BOUND = 1000.0  # N or N·m: far beyond the force limit; the servos cannot produce more
 
 
 def _yaw_matrix(yaw: float) -> np.ndarray:
@@ -99,6 +103,7 @@ class ConnectorInsertionEnv(gym.Env):
         max_steps: int = MAX_STEPS,
         controller: ForceControllerConfig | None = None,
         sensor_noise: bool = True,
+        realism: str | RealismProfile | None = None,
     ):
         self.spec_connector = connector if isinstance(connector, ConnectorSpec) else load_connector(connector)
         setup = setup or default_setup(self.spec_connector.name)
@@ -116,7 +121,8 @@ class ConnectorInsertionEnv(gym.Env):
         self.sensor_noise = sensor_noise
         self._init_seed = seed
 
-        scene = build_scene(self.spec_connector, setup)
+        self.realism = resolve_realism(realism)
+        scene = build_scene(self.spec_connector, setup, webcam=self.realism.camera, image_size=self.image_size)
         self.model = mujoco.MjModel.from_xml_string(scene.xml)
         self.data = mujoco.MjData(self.model)
         self.controller = CartesianForceController(controller)
@@ -139,11 +145,18 @@ class ConnectorInsertionEnv(gym.Env):
         self._renderer: mujoco.Renderer | None = None
         self._video_renderer: mujoco.Renderer | None = None
         self._noise_std = np.array([FORCE_NOISE_STD] * 3 + [TORQUE_NOISE_STD] * 3)
+        self._deadband: np.ndarray | None = None
         self._tare = np.zeros(6)
         self._steps = 0
         self._max_pen = 0.0
         self._start_pose = np.zeros(4)
         self._socket_yaw = 0.0
+        self.ft_sensor = FTSensorModel(self.realism.ft, noise=sensor_noise)
+        self.webcam = WebcamModel(self.realism.camera, self.image_size) if self.realism.camera.enabled else None
+        self._tracking = np.ones(6)
+        self._socket_geoms = np.flatnonzero(m.geom_bodyid == m.body("socket").id)
+        self._geom_pos0 = m.geom_pos.copy()
+        self._geom_friction0 = m.geom_friction.copy()
 
     # ------------------------------------------------------------------ geometry helpers
     def sample_start_pose(self, rng: np.random.Generator | None = None) -> np.ndarray:
@@ -176,24 +189,53 @@ class ConnectorInsertionEnv(gym.Env):
 
     def _render_gray(self) -> np.ndarray:
         if self._renderer is None:
-            self._renderer = mujoco.Renderer(self.model, self.image_size, self.image_size)
+            if self.webcam is not None:
+                height, width = self.realism.camera.render_shape(self.image_size)
+                self._renderer = mujoco.Renderer(self.model, height, width)
+            else:
+                self._renderer = mujoco.Renderer(self.model, self.image_size, self.image_size)
         self._renderer.update_scene(self.data, camera="cam")
         rgb = self._renderer.render()
-        # ITU-R 601 luma in integer arithmetic
-        return ((77 * rgb[..., 0].astype(np.uint16) + 150 * rgb[..., 1] + 29 * rgb[..., 2]) >> 8).astype(np.uint8)
+        if self.webcam is not None:
+            return self.webcam.frame(rgb)
+        return to_gray(rgb)
 
     def _observe(self) -> dict[str, np.ndarray]:
-        wrench = self._contact_wrench_tool()
-        if self.sensor_noise:
-            wrench = wrench + self._noise_std * self._noise_rng.standard_normal(6)
+        wrench = self.ft_sensor.read(self._contact_wrench_tool(), self._steps / CONTROL_HZ)
         return {"image": self._render_gray(), "wrench": wrench.astype(np.float32)}
+
+    def _apply_parts(self, rng: np.random.Generator) -> tuple[np.ndarray, float]:
+        """Draw this episode's part: friction and clearance (the cavity's walls move, the plug
+        stays), and for the car door the panel's placement error (socket xy offset, yaw)."""
+        m, f = self.model, self.realism.parts
+        m.geom_pos[:] = self._geom_pos0
+        m.geom_friction[:] = self._geom_friction0
+        if not f.enabled:
+            return np.zeros(3), 0.0
+        m.geom_friction[:, 0] = self._geom_friction0[:, 0] * (1 + rng.uniform(-f.friction_spread, f.friction_spread))
+        widen = self.spec_connector.socket.clearance * rng.uniform(-f.clearance_spread, f.clearance_spread) / 2
+        for g in self._socket_geoms:
+            name = m.geom(g).name
+            if name.startswith("wall_x"):
+                m.geom_pos[g, 0] += widen if name.startswith("wall_xp") else -widen
+            elif name.startswith("wall_yn"):
+                m.geom_pos[g, 1] -= widen
+            elif name.startswith(("wall_yp", "slot_back")):
+                m.geom_pos[g, 1] += widen
+        if self.setup != "car_door":
+            return np.zeros(3), 0.0  # the positioning stage is measured: its pose is known
+        offset = np.array([*rng.normal(0, f.placement_lateral, 2), 0.0])
+        return offset, float(rng.normal(0, f.placement_yaw))
 
     # ------------------------------------------------------------------ gym API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         if seed is None and self._init_seed is not None:
             seed, self._init_seed = self._init_seed, None
         super().reset(seed=seed)
-        self._noise_rng = np.random.default_rng(self.np_random.integers(2**63))
+        noise_seed = int(self.np_random.integers(2**63))
+        self._noise_rng = np.random.default_rng(noise_seed)
+        # the realism factors draw from their own stream, so that under `ideal` nothing changes
+        realism_rng = np.random.default_rng([noise_seed, 1])
         options = options or {}
         if options.get("start_pose") is not None:
             pose = np.asarray(options["start_pose"], dtype=float)
@@ -205,8 +247,9 @@ class ConnectorInsertionEnv(gym.Env):
         t = self.spec_connector.tolerance
         d, m = self.data, self.model
         mujoco.mj_resetData(m, d)
+        placement, placement_yaw = self._apply_parts(realism_rng)
         if self.setup == "car_door":
-            socket_pos, self._socket_yaw = np.zeros(3), 0.0
+            socket_pos, self._socket_yaw = placement, placement_yaw
             tip_pos, tip_yaw = pose[:3].copy(), pose[3]
         else:
             # the robot starts at a fixed pose; the stage moves so that the relative pose is `pose`
@@ -226,6 +269,12 @@ class ConnectorInsertionEnv(gym.Env):
             mujoco.mj_step(m, d)
         self._tare = self._raw_sensor()  # zeroFtSensor(): gravity and the static load are taken out
         self.controller.reset(d.qpos[:6])
+        c = self.realism.controller
+        self._tracking = realism_rng.uniform(c.tracking_low, c.tracking_high, 6) if c.enabled else np.ones(6)
+        self._deadband = np.array([c.stiction_force] * 3 + [c.stiction_torque] * 3) if c.enabled else None
+        self.ft_sensor.reset(realism_rng, self._noise_rng)
+        if self.webcam is not None:
+            self.webcam.reset(realism_rng)
         self._steps = 0
         self._max_pen = 0.0
         self._start_pose = pose
@@ -236,7 +285,8 @@ class ConnectorInsertionEnv(gym.Env):
         action = np.asarray(action, dtype=np.float32).reshape(-1)
         if action.shape != (6,) or not np.all(np.isfinite(action)):
             raise ValueError(f"step: action = {action!r}: expected 6 finite numbers in [-1, 1]")
-        target_tool = np.clip(action, -1.0, 1.0).astype(float) * self.max_wrench
+        # force mode tracks the target only to within a per-episode gain (controller factor)
+        target_tool = np.clip(action, -1.0, 1.0).astype(float) * self.max_wrench * self._tracking
         d, m = self.data, self.model
         qpos, ctrl = d.qpos, d.ctrl
         rot = d.site_xmat[self._site_ft].reshape(3, 3)  # tool -> world; updated each tick below
@@ -249,6 +299,9 @@ class ConnectorInsertionEnv(gym.Env):
             fnorm = math.sqrt(meas[0] ** 2 + meas[1] ** 2 + meas[2] ** 2)
             peak_force = max(peak_force, fnorm)
             err = target_tool + meas + noise[i]
+            if self._deadband is not None:  # stiction: a small force error does not move the arm
+                err = np.sign(err) * np.maximum(np.abs(err) - self._deadband, 0.0)
+            self.ft_sensor.track(meas)
             error_world[:3] = rot @ err[:3]
             error_world[3:] = rot @ err[3:]
             ctrl[:6] = self.controller.tick(error_world, qpos[:6])

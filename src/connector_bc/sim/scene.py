@@ -143,7 +143,9 @@ def _look_at(pos: np.ndarray, target: np.ndarray) -> str:
     return _fmt(*right, *up)
 
 
-def build_scene(spec: ConnectorSpec, setup: str) -> SceneInfo:
+def build_scene(spec: ConnectorSpec, setup: str, webcam=None, image_size: int = 224) -> SceneInfo:
+    """``webcam``: a ``realism.CameraFactor`` that is on places the camera as a webcam (its distance,
+    fovy and elevation, aimed at the mouth) instead of framing the tolerance region."""
     if setup not in SETUPS:
         raise ValueError(f"unknown setup {setup!r}; known: {', '.join(SETUPS)}")
     p, s, tol = spec.plug, spec.socket, spec.tolerance
@@ -157,6 +159,14 @@ def build_scene(spec: ConnectorSpec, setup: str) -> SceneInfo:
     target = np.array([0.0, 0.0, 0.25 * tol.axial_min])
     cam_pos = target + distance * np.array([0.0, -math.cos(elev), math.sin(elev)])
     fovy = math.degrees(2 * math.atan(span / 2 / distance))
+    if webcam is not None and webcam.enabled:
+        elev = math.radians(webcam.elevation)
+        target = np.zeros(3)  # a user aims the webcam at the socket
+        cam_pos = target + webcam.distance * np.array([0.0, -math.cos(elev), math.sin(elev)])
+        fovy = webcam.render_fovy(image_size)
+        offscreen = 2048  # room for a supersampled render (CameraFactor.render_shape)
+    else:
+        offscreen = 640
 
     ts = TIMESTEP
     friction = spec.friction
@@ -204,7 +214,7 @@ def build_scene(spec: ConnectorSpec, setup: str) -> SceneInfo:
   <visual>
     <quality shadowsize="0" offsamples="0"/>
     <headlight ambient="0.45 0.45 0.45" diffuse="0.5 0.5 0.5" specular="0 0 0"/>
-    <global offwidth="640" offheight="640"/>
+    <global offwidth="{offscreen}" offheight="{offscreen}"/>
   </visual>
   <default>
     <default class="contact">

@@ -136,11 +136,14 @@ def validation_mse(policy, dataset, device: torch.device, batch_size: int = 64) 
 def _sim_success(policy, store, setup: str, connector: str, seed: int) -> float:
     from connector_bc.connectors import spec_from_attrs
     from connector_bc.evaluation.runner import evaluate_controller
+    from connector_bc.sim.realism import realism_from_attrs
 
     poses = store.start_poses()["val"]
     policy.eval()
+    # under the profile the demos were collected in: selection must not pick for another twin
     result = evaluate_controller(lambda spec: policy, spec_from_attrs(store.attrs, str(store.path)), setup, poses,
-                                 image_size=policy.config.image_size, seed=seed, progress=False)
+                                 image_size=policy.config.image_size, seed=seed, progress=False,
+                                 realism=realism_from_attrs(store.attrs))
     policy.train()
     return result["success_rate"]
 

@@ -1,0 +1,332 @@
+"""Realism profiles: how close the twin comes to the paper's UR5e cell (issue 14).
+
+A profile is a named, typed config of five factors, each applied in the layer where it lives
+physically:
+
+| factor | where | what |
+|---|---|---|
+| ``ft`` | ``sim/ft_sensor.py`` (the observation only) | UR5e-class noise, slow bias drift, hysteresis after a push, tare error at reset |
+| ``camera`` | ``sim/webcam.py`` + ``sim/scene.py`` | a webcam at 0.5-0.6 m rendered at VGA, centre-cropped and resized; shot + read noise, exposure and gain per episode, flicker, frame latency |
+| ``controller`` | ``sim/env.py`` step loop | force-mode tracking error per episode and axis, stiction (a dead band on the force error) |
+| ``parts`` | ``sim/env.py`` reset | friction and clearance drawn per episode; the car-door socket placed with an error nothing observes |
+| ``operator`` | ``demos/expert.py`` (``human-like-2``) | a person's perception (webcam and eye), reaction lag and tremor; the demonstrator never reads the wrench |
+
+``ideal`` is the twin as it was before this module: every factor off. ``hardware`` turns all five
+on, with the values of the tables below. Select one with ``--realism NAME`` on every command;
+switch one factor alone with ``--realism.FACTOR on|off`` (e.g. ``--realism hardware
+--realism.camera off``), which the CLI turns into the spec string ``hardware:camera=off``.
+
+The profile (its canonical spec string and its full values) is recorded in every dataset and every
+run, and is part of every study cell's key, so that no ``ideal`` store is ever reused for
+``hardware``.
+
+**Free values.** Where a source gives a range, the value below is the one chosen inside it, and
+the range is in the table. Calibration (issue 14, Fig. 3 and Fig. 4 of the paper) may move a free
+value only inside its range; docs/results/realism/ records what it chose.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+FACTORS = ("ft", "camera", "controller", "parts", "operator")
+
+
+@dataclass(frozen=True)
+class FTFactor:
+    """The UR5e's built-in F/T sensor, as the policy reads it at 20 Hz.
+
+    | value | default | source |
+    |---|---|---|
+    | ``noise_force`` σ | 1.2 N (free: 0.9-1.75) | UR5e datasheet: force precision 3.5 N (2nd-hand quote); read as a ±2σ-±3σ band |
+    | ``noise_torque`` σ | 0.07 N·m (free: 0.05-0.1) | datasheet: torque precision 0.2 N·m, the same reading |
+    | ``drift_force`` | 0.013 N/s σ per axis | a user saw Fz drift 0.07 -> 4.09 N in ~5 min at rest (Universal_Robots_ROS_Driver issue 633) |
+    | ``drift_torque`` | 0.0007 N·m/s | the force drift scaled by the torque/force precision ratio (no torque figure) |
+    | ``hysteresis`` | 0.03 of the episode's peak, per axis | after an 80 N push the reading does not return to zero (driver issue 670); no magnitude given, chosen |
+    | ``tare_force``, ``tare_torque`` σ | 1.2 N, 0.07 N·m | tare from one reading: its error is one noise sample; accuracy 4.0 N / 0.3 N·m bounds it |
+
+    The controller's own 500 Hz loop keeps the ideal sensor: only the observation changes.
+    """
+
+    enabled: bool = False
+    noise_force: float = 1.2
+    noise_torque: float = 0.07
+    drift_force: float = 0.013
+    drift_torque: float = 0.0007
+    hysteresis: float = 0.03
+    tare_force: float = 1.2
+    tare_torque: float = 0.07
+
+
+@dataclass(frozen=True)
+class CameraFactor:
+    """A Logitech VGA-class webcam (the paper's), fixed at the socket.
+
+    | value | default | source |
+    |---|---|---|
+    | ``distance`` | 0.55 m (free: 0.5-0.6) | REALISM_NOTES: "0.5-0.6 m from the socket" (the issue's reading of the paper's cell) |
+    | ``fovy`` | 28.6° | C270: 48.8 × 28.6° for 16:9 (2nd-hand); VGA keeps the sensor's height |
+    | ``frame`` | 640 × 480 | VGA, the paper's webcam mode |
+    | ``crop`` | auto: 480 × image_size / 224 px | the centre square a user cuts before resizing. The paper squares the full frame height (480 px, 0.58 mm per native px) into 224 px: ~1.25 mm per px, inside the notes' 1.1-1.4. A smaller input (the ``cpu`` preset's 96 px) is a compute reduction, not a coarser camera: it cuts a proportionally smaller square (206 px at 96) and keeps the paper's mm per px. A number fixes the crop |
+    | ``elevation`` | 45° | the ideal camera's, so only resolution and noise change |
+    | ``read_noise`` σ | 2.0 DN | no public figure (REALISM_NOTES): a shot-plus-read model, chosen and stated |
+    | ``shot_noise`` | 0.25 DN² per DN | variance of the shot noise per grey level, chosen and stated |
+    | ``exposure_spread`` | ±15 % gain per episode | auto exposure and gain, chosen |
+    | ``offset_spread`` | ±8 DN per episode | black level and ambient light, chosen |
+    | ``flicker`` | 1 % σ per frame | small light changes, chosen |
+    | ``latency_steps`` | 2 (100 ms at 20 Hz) | glass to frame 90-100 ms (REALISM_NOTES) |
+    | ``render`` | ``supersample`` | how the frame is made, below; not a property of the camera |
+
+    ``render = "vga"`` renders the full 640 × 480 frame, cuts the centre square and resizes it with
+    OpenCV's area filter: the literal path, but MuJoCo's software renderer takes ~15-30 ms for a VGA
+    frame here. ``"supersample"`` (default) renders only the crop's field of view, at
+    ``supersample`` × the output size, and area-resizes that: the same pinhole geometry and the same
+    anti-aliased edges (which carry the sub-pixel position a policy can use), at a fraction of the
+    cost. ``benchmarks/sim_speed.py`` times both.
+    """
+
+    enabled: bool = False
+    distance: float = 0.55
+    fovy: float = 28.6
+    frame_width: int = 640
+    frame_height: int = 480
+    crop: int | None = None
+    paper_image_size: int = 224
+    elevation: float = 45.0
+    read_noise: float = 2.0
+    shot_noise: float = 0.25
+    exposure_spread: float = 0.15
+    offset_spread: float = 8.0
+    flicker: float = 0.01
+    latency_steps: int = 2
+    render: str = "supersample"
+    supersample: int = 3
+
+    def __post_init__(self) -> None:
+        if self.render not in ("supersample", "vga"):
+            raise ValueError(f"CameraFactor.render = {self.render!r}; known: supersample, vga")
+        if self.crop is not None and not 16 <= self.crop <= self.frame_height:
+            raise ValueError(f"CameraFactor.crop = {self.crop}: must be in [16, {self.frame_height}]")
+
+    def crop_px(self, image_size: int) -> int:
+        """The side of the centre square cut from the VGA frame, native px."""
+        if self.crop is not None:
+            return self.crop
+        return min(self.frame_height, round(self.frame_height * image_size / self.paper_image_size))
+
+    def crop_fovy(self, image_size: int) -> float:
+        """The vertical field of view of the centre crop, degrees."""
+        half = math.tan(math.radians(self.fovy) / 2) * self.crop_px(image_size) / self.frame_height
+        return math.degrees(2 * math.atan(half))
+
+    def render_shape(self, image_size: int) -> tuple[int, int]:
+        """(height, width) that MuJoCo renders."""
+        if self.render == "vga":
+            return self.frame_height, self.frame_width
+        side = min(self.supersample * image_size, 2048)  # the scene's offscreen buffer (sim/scene.py)
+        return side, side
+
+    def render_fovy(self, image_size: int) -> float:
+        return self.fovy if self.render == "vga" else self.crop_fovy(image_size)
+
+    def mm_per_px(self, image_size: int) -> float:
+        """Size of one output pixel at the socket, mm."""
+        field_m = 2 * self.distance * math.tan(math.radians(self.fovy) / 2) * self.crop_px(image_size) / self.frame_height
+        return field_m / image_size * 1e3
+
+
+@dataclass(frozen=True)
+class ControllerFactor:
+    """UR5e force mode, which does not track its target exactly.
+
+    | value | default | source |
+    |---|---|---|
+    | ``tracking_low``, ``tracking_high`` | 0.895-1.326 × the target, per episode and axis | a 10 N target gave 8.95-13.26 N across the workspace (Trochimczuk et al., Sensors 2026) |
+    | ``stiction_force`` | 0.38 N dead band on the force error | ~0.38 N mean deviation over 1-10 N with tuned settings (same paper) |
+    | ``stiction_torque`` | 0.02 N·m | the force dead band scaled by the torque/force action scale ratio (0.1 m); chosen |
+    """
+
+    enabled: bool = False
+    tracking_low: float = 0.895
+    tracking_high: float = 1.326
+    stiction_force: float = 0.38
+    stiction_torque: float = 0.02
+
+
+@dataclass(frozen=True)
+class PartsFactor:
+    """Part-to-part spread, and the car-door panel's placement.
+
+    | value | default | source |
+    |---|---|---|
+    | ``friction_spread`` | ±20 % of the spec's friction, per episode | no figure for these housings; plastic-on-plastic friction varies by tens of percent, chosen |
+    | ``clearance_spread`` | ±20 % of the spec's clearance, per episode | manufacturing spread, chosen (the cavity walls move, the plug stays) |
+    | ``placement_lateral`` σ | 0.3 mm, car door only | IndustReal/Factory train with ~1 mm of socket-pose noise; a fixtured panel is placed better, chosen |
+    | ``placement_yaw`` σ | 0.3°, car door only | chosen, as above |
+    """
+
+    enabled: bool = False
+    friction_spread: float = 0.2
+    clearance_spread: float = 0.2
+    placement_lateral: float = 0.3e-3
+    placement_yaw: float = math.radians(0.3)
+
+
+@dataclass(frozen=True)
+class OperatorFactor:
+    """A person behind a SpaceMouse, watching the cell (``human-like-2`` takes these values).
+
+    | value | default | source |
+    |---|---|---|
+    | ``bias_lateral`` σ per episode | 0.5 mm (free: 0.15-1.0) | eye acuity ~1 arcmin = 0.15 mm at 0.5 m; through a webcam ~1 mm (REALISM_NOTES) |
+    | ``jitter_lateral`` σ per step | 0.1 mm | chosen, a fifth of the bias |
+    | ``bias_yaw`` σ | 1.5° (free: 1-2) | the issue's "about 1-2°" |
+    | ``jitter_yaw`` σ | 0.3° | chosen, a fifth of the bias |
+    | ``lag_steps`` | 4 (200 ms) | simple visual reaction 190-250 ms |
+    | ``tremor`` | 0.03 of full deflection at 7 Hz | physiological tremor peaks at 6-12 Hz (mode ~7 Hz), 40-50 µm of hand motion; the puck's travel is ~1-2 mm, so a few percent |
+
+    A SpaceMouse has no force feedback: the demonstrator sees the plug stop, tilt or slide and
+    reads no wrench (``human-like-2`` never does; ``human-like-1`` does and is refused here).
+    """
+
+    enabled: bool = False
+    bias_lateral: float = 0.5e-3
+    jitter_lateral: float = 0.1e-3
+    bias_yaw: float = math.radians(1.5)
+    jitter_yaw: float = math.radians(0.3)
+    lag_steps: int = 4
+    tremor: float = 0.03
+    tremor_hz: float = 7.0
+
+
+@dataclass(frozen=True)
+class RealismProfile:
+    name: str = "ideal"
+    ft: FTFactor = field(default_factory=FTFactor)
+    camera: CameraFactor = field(default_factory=CameraFactor)
+    controller: ControllerFactor = field(default_factory=ControllerFactor)
+    parts: PartsFactor = field(default_factory=PartsFactor)
+    operator: OperatorFactor = field(default_factory=OperatorFactor)
+
+    def enabled(self) -> dict[str, bool]:
+        return {f: getattr(self, f).enabled for f in FACTORS}
+
+    def switched(self, **factors: bool) -> RealismProfile:
+        """This profile with the named factors turned on or off (their values stay)."""
+        changes = {}
+        for name, on in factors.items():
+            if name not in FACTORS:
+                raise ValueError(f"realism factor {name!r}; known: {', '.join(FACTORS)}")
+            changes[name] = dataclasses.replace(getattr(self, name), enabled=bool(on))
+        return dataclasses.replace(self, **changes)
+
+    @property
+    def spec(self) -> str:
+        """The canonical spec string: the base name, plus each factor that differs from it."""
+        base = PROFILES[self.name].enabled()
+        diffs = [f"{f}={'on' if on else 'off'}" for f, on in self.enabled().items() if on != base[f]]
+        return self.name + (":" + ",".join(diffs) if diffs else "")
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"spec": self.spec, **dataclasses.asdict(self)}
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> RealismProfile:
+        kinds = {"ft": FTFactor, "camera": CameraFactor, "controller": ControllerFactor, "parts": PartsFactor,
+                 "operator": OperatorFactor}
+        return cls(name=d["name"], **{f: kinds[f](**d[f]) for f in FACTORS})
+
+
+def _hardware() -> RealismProfile:
+    return RealismProfile(name="hardware", ft=FTFactor(enabled=True), camera=CameraFactor(enabled=True),
+                          controller=ControllerFactor(enabled=True), parts=PartsFactor(enabled=True),
+                          operator=OperatorFactor(enabled=True))
+
+
+PROFILES: dict[str, RealismProfile] = {"ideal": RealismProfile(), "hardware": _hardware()}
+"""The registry of realism profiles."""
+
+DEFAULT_REALISM = "ideal"
+
+
+def resolve_realism(spec: str | RealismProfile | None) -> RealismProfile:
+    """``"hardware"``, ``"hardware:camera=off,ft=off"``, ``"ideal:ft=on"`` or a profile."""
+    if isinstance(spec, RealismProfile):
+        return spec
+    text = (spec or DEFAULT_REALISM).strip()
+    name, _, rest = text.partition(":")
+    if name not in PROFILES:
+        raise ValueError(f"--realism {text!r}: profile {name!r}; known: {', '.join(PROFILES)}")
+    switches: dict[str, bool] = {}
+    for item in filter(None, (part.strip() for part in rest.split(","))):
+        factor, eq, value = item.partition("=")
+        if not eq or value not in ("on", "off"):
+            raise ValueError(f"--realism {text!r}: {item!r}: expected FACTOR=on|off")
+        if factor not in FACTORS:
+            raise ValueError(f"--realism {text!r}: factor {factor!r}; known: {', '.join(FACTORS)}")
+        switches[factor] = value == "on"
+    return PROFILES[name].switched(**switches)
+
+
+def fold_factor_flags(argv: list[str]) -> list[str]:
+    """Turn ``--realism.FACTOR on|off`` (and ``--realism.FACTOR=off``) into one ``--realism SPEC``,
+    so that every tyro command takes a plain string field ``realism``."""
+    base: str | None = None
+    switches: list[str] = []
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        arg = argv[i]
+        if arg.startswith("--realism."):
+            key, eq, value = arg[len("--realism."):].partition("=")
+            if not eq:
+                if i + 1 >= len(argv):
+                    raise ValueError(f"{arg}: expected on or off after it")
+                value, i = argv[i + 1], i + 1
+            switches.append(f"{key}={value}")
+        elif arg == "--realism" and i + 1 < len(argv):
+            base, i = argv[i + 1], i + 1
+        elif arg.startswith("--realism="):
+            base = arg.partition("=")[2]
+        else:
+            out.append(arg)
+        i += 1
+    if base is None and not switches:
+        return out
+    text = base or DEFAULT_REALISM
+    if switches:
+        text += ("," if ":" in text else ":") + ",".join(switches)
+    resolve_realism(text)  # fail here, with the flag's own words
+    return [*out, "--realism", text]
+
+
+def realism_attrs(profile: RealismProfile) -> dict[str, Any]:
+    """What a store (and so every run trained on it) records: the spec string and the full values."""
+    return {"realism": profile.spec, "realism_profile": profile.to_dict()}
+
+
+def realism_from_attrs(attrs: dict[str, Any]) -> RealismProfile:
+    """The profile a store was collected under; stores from before profiles existed are ``ideal``."""
+    if "realism_profile" in attrs:
+        d = dict(attrs["realism_profile"])
+        d.pop("spec", None)
+        return RealismProfile.from_dict(d)
+    return resolve_realism(attrs.get("realism", "ideal"))
+
+
+def check_same_realism(asked: RealismProfile, trained: RealismProfile, where: str, allow_other: bool) -> bool:
+    """True when ``asked`` differs from ``trained`` and that was allowed; raises when not allowed."""
+    if asked.to_dict() == trained.to_dict():
+        return False
+    if not allow_other:
+        raise ValueError(f"--realism {asked.spec}: differs from the profile {where} was collected under "
+                         f"({trained.spec}); pass --other-realism to evaluate it there anyway (a domain shift)")
+    return True
+
+
+__all__ = ["CameraFactor", "ControllerFactor", "DEFAULT_REALISM", "FACTORS", "FTFactor", "OperatorFactor",
+           "PROFILES", "PartsFactor", "RealismProfile", "check_same_realism", "fold_factor_flags", "realism_attrs",
+           "realism_from_attrs", "resolve_realism"]
