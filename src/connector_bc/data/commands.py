@@ -1,4 +1,4 @@
-"""``connector-bc dataset info PATH`` and ``connector-bc dataset validate PATH``."""
+"""``connector-bc dataset info PATH``, ``dataset validate PATH`` and ``dataset export|import``."""
 
 from __future__ import annotations
 
@@ -6,10 +6,12 @@ import json
 import sys
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal
 
 import tyro
 
-_USAGE = "usage: {prog} {{info,validate}} PATH [--json] [--deep]"
+_USAGE = ("usage: {prog} {{info,validate}} PATH [--json] [--deep]\n"
+          "       {prog} {{export,import}} PATH --format lerobot --out OUT")
 
 
 @dataclass
@@ -30,6 +32,36 @@ class ValidateArgs:
     """The store directory."""
     deep: bool = False
     """Also decode every chunk and compare every episode's checksum (reads the whole store)."""
+
+
+@dataclass
+class ExportArgs:
+    """Write a store as a LeRobot v3.0 dataset (data/lerobot.py says what maps to what)."""
+
+    path: tyro.conf.Positional[Path]
+    """The store directory."""
+    out: Path
+    """The dataset directory to create (must not exist)."""
+    format: Literal["lerobot"] = "lerobot"
+    """The dataset format; LeRobot v3.0 is the one there is."""
+
+
+@dataclass
+class ImportArgs:
+    """Make a store from a LeRobot v3.0 dataset whose features map onto ours."""
+
+    path: tyro.conf.Positional[Path]
+    """The LeRobot dataset directory (the one with meta/info.json)."""
+    out: Path
+    """The store directory to create (must not exist)."""
+    format: Literal["lerobot"] = "lerobot"
+    """The dataset format."""
+    connector: str = "unknown"
+    """Connector name of every episode, where the dataset does not say (not one of our exports)."""
+    setup: str = "unknown"
+    """Setup of every episode, where the dataset does not say."""
+    source: Literal["expert", "spacemouse", "keyboard", "policy"] = "spacemouse"
+    """Who acted, where the dataset does not say; LeRobot datasets are mostly teleoperated."""
 
 
 def _fmt_stats(stats: dict[str, float]) -> str:
@@ -88,11 +120,33 @@ def validate(argv: list[str], prog: str) -> int:
     return 1
 
 
-_SUBCOMMANDS = {"info": info, "validate": validate}
+def export(argv: list[str], prog: str) -> int:
+    from connector_bc.data.lerobot import export_lerobot
+
+    args = tyro.cli(ExportArgs, args=argv, prog=prog)
+    done = export_lerobot(args.path, args.out)
+    print(f"{done.out}: LeRobot v3.0 dataset, {done.episodes} episodes, {done.frames} frames at {done.fps} fps "
+          f"({done.data_files} data file(s), {done.video_files} video file(s))")
+    return 0
+
+
+def import_(argv: list[str], prog: str) -> int:
+    from connector_bc.data.lerobot import import_lerobot
+
+    args = tyro.cli(ImportArgs, args=argv, prog=prog)
+    done = import_lerobot(args.path, args.out, connector=args.connector, setup=args.setup, source=args.source)
+    line = f"{done.out}: {done.episodes} episodes, {done.frames} steps"
+    if done.checksums_known:
+        line += f"; {done.checksums_matched}/{done.checksums_known} episode checksums equal the exported store's"
+    print(line)
+    return 0
+
+
+_SUBCOMMANDS = {"info": info, "validate": validate, "export": export, "import": import_}
 
 
 def dataset(argv: list[str], prog: str) -> int:
-    """Dispatch ``dataset info|validate``."""
+    """Dispatch ``dataset info|validate|export|import``."""
     if not argv or argv[0] in ("-h", "--help") or argv[0] not in _SUBCOMMANDS:
         out = sys.stdout if argv and argv[0] in ("-h", "--help") else sys.stderr
         print(_USAGE.format(prog=prog), file=out)
