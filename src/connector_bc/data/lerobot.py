@@ -288,8 +288,7 @@ def export_lerobot(store_path: str | Path, out: str | Path) -> ExportSummary:
     ep_path = tmp / EPISODES_PATH.format(chunk_index=0, file_index=0)
     ep_path.parent.mkdir(parents=True)
     pq.write_table(pa.Table.from_pylist(episodes), ep_path)
-    pq.write_table(pa.table({"task_index": pa.array(range(len(tasks)), pa.int64()), "task": tasks}),
-                   tmp / "meta/tasks.parquet")  # pandas reads "task" back as the index (LeRobot's load_tasks)
+    pq.write_table(_tasks_table(pa, tasks), tmp / "meta/tasks.parquet")
     stats = {f: _merge_stats([s[f] for s in all_stats]) for f in all_stats[0]}
     (tmp / "meta/stats.json").write_text(json.dumps(stats, indent=2))
     info = {
@@ -322,6 +321,26 @@ def export_lerobot(store_path: str | Path, out: str | Path) -> ExportSummary:
     (tmp / EXTRA_FILE).write_text(json.dumps(extra, indent=2))
     tmp.rename(out)
     return ExportSummary(out, store.n_episodes, store.n_steps, fps, n_data_files, n_video_files)
+
+
+def _tasks_table(pa, tasks: list[str]):
+    """meta/tasks.parquet as LeRobot writes it with pandas: the task text is the DataFrame's index
+    (LeRobot looks a frame's task up as ``tasks.iloc[task_index].name``). pandas is no dependency of
+    ours, so the "pandas" schema note that makes "task" the index on reading is written here."""
+    pandas_meta = {
+        "index_columns": ["task"],
+        "column_indexes": [{"name": None, "field_name": None, "pandas_type": "unicode", "numpy_type": "object",
+                            "metadata": {"encoding": "UTF-8"}}],
+        "columns": [
+            {"name": "task_index", "field_name": "task_index", "pandas_type": "int64", "numpy_type": "int64",
+             "metadata": None},
+            {"name": "task", "field_name": "task", "pandas_type": "unicode", "numpy_type": "object", "metadata": None},
+        ],
+        "creator": {"library": "pyarrow", "version": pa.__version__},
+        "pandas_version": "2.2.3",
+    }
+    table = pa.table({"task_index": pa.array(range(len(tasks)), pa.int64()), "task": pa.array(tasks, pa.string())})
+    return table.replace_schema_metadata({"pandas": json.dumps(pandas_meta)})
 
 
 def _splits(splits: np.ndarray) -> dict[str, str]:
