@@ -21,6 +21,7 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
     "quickstart": ("connector_bc.quickstart", "quickstart", "The main job on the embedded default."),
     "collect": ("connector_bc.demos.commands", "collect", "Record demonstrations into a zarr store."),
     "dataset": ("connector_bc.data.commands", "dataset", "Inspect, validate, export or import a dataset (info | validate | export | import)."),
+    "view": ("connector_bc.viz.commands", "view", "Log an episode of a store or run log to Rerun (or an .rrd file)."),
     "model-info": ("connector_bc.policy.commands", "model_info", "Parameter counts, feature sizes and FLOPs of a policy."),
     "export-onnx": ("connector_bc.policy.commands", "export_onnx", "Export a trained run to ONNX."),
     "train": ("connector_bc.training.commands", "train", "Train a BC policy on a dataset."),

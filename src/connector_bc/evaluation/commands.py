@@ -38,6 +38,9 @@ class EvaluateArgs:
     """Write the full result (summary and every episode) here."""
     video_dir: Path | None = None
     """Write an MP4 of every failed trial and of one success here."""
+    rerun: Path | None = None
+    """Log every trial (camera, wrench and target wrench, TCP pose, outcome) to this .rrd file;
+    open it with `rerun PATH` (viz/rerun_view.py)."""
     threads: int = 1
     """torch CPU threads for the policy. 1 by default: the simulator shares the cores, and beside
     one training job on 2 cores, 100 trials took 9 min 15 s on torch's default (2 threads) and 34 s
@@ -68,8 +71,14 @@ def evaluate(argv: list[str], prog: str) -> int:
     image_size = args.image_size or getattr(factory, "image_size", None) or 64
     seed = 0 if args.seed is None else args.seed
     poses = random_start_poses(spec, args.trials, seed)
+    recorder = _recorder(args)
+    if recorder is not None:
+        factory = recorder.wrap_factory(factory, args.policy)
     result = evaluate_controller(factory, spec, setup, poses, image_size=image_size, seed=seed,
                                  video_dir=args.video_dir, label=args.policy)
+    if recorder is not None:
+        recorder.outcomes(args.policy, result["episodes"])
+        print(recorder.close())
     result = {"policy": args.policy, "connector": spec.name, "setup": setup, "seed": seed,
               "image_size": image_size, **result}
     print_table([result], f"evaluate: {args.trials} trials, seed {seed}")
@@ -77,6 +86,14 @@ def evaluate(argv: list[str], prog: str) -> int:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(result, indent=2))
     return 0
+
+
+def _recorder(args: EvaluateArgs):
+    if args.rerun is None:
+        return None
+    from connector_bc.viz.rerun_view import EvaluationRecorder
+
+    return EvaluationRecorder(args.rerun)
 
 
 def _checked_connector(policy: Path, connector: str, allow_other: bool):
@@ -106,8 +123,14 @@ def _evaluate_runs(args: EvaluateArgs, prog: str) -> int:
         spec = _checked_connector(Path(args.policy), args.connector, args.other_connector)
     from connector_bc.policy.execution import ExecutionConfig
 
+    recorder = _recorder(args)
     result = evaluate_runs(Path(args.policy), args.trials, args.seed, args.video_dir, spec=spec,
-                           execution=ExecutionConfig.parse(args.execution))
+                           execution=ExecutionConfig.parse(args.execution),
+                           wrap=None if recorder is None else recorder.wrap)
+    if recorder is not None:
+        for run in result["per_seed"]:
+            recorder.outcomes(Path(run["run"]).name, run["episodes"])
+        print(recorder.close())
     print_run_table(result, f"evaluate {args.policy}: {args.trials} trials per seed ({result['poses']})")
     if args.video_dir:
         console().print(f"videos: {args.video_dir}")

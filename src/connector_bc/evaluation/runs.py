@@ -35,9 +35,10 @@ def run_dataset(run: Path):
 
 
 def evaluate_run(run: Path, trials: int, seed: int | None = None, video_dir: Path | None = None,
-                 progress: bool = True, spec=None, execution=None) -> dict[str, Any]:
+                 progress: bool = True, spec=None, execution=None, wrap=None) -> dict[str, Any]:
     """``spec``: evaluate on this connector instead of the one embedded in the run (the caller
-    checked that it is meant). ``execution``: an ExecutionConfig (None: the paper's receding horizon)."""
+    checked that it is meant). ``execution``: an ExecutionConfig (None: the paper's receding horizon).
+    ``wrap(controller, run_name)``: wraps the controller (evaluate --rerun logs every step)."""
     from connector_bc.connectors import spec_from_attrs
     from connector_bc.evaluation.runner import evaluate_controller, random_start_poses
     from connector_bc.policy.runtime import load_policy
@@ -57,6 +58,8 @@ def evaluate_run(run: Path, trials: int, seed: int | None = None, video_dir: Pat
 
     policy = load_policy(run)
     controller = with_execution(policy, execution)
+    if wrap is not None:
+        controller = wrap(controller, Path(run).name)
     result = evaluate_controller(lambda s: controller, spec, setup, poses, image_size=policy.config.image_size,
                                  seed=0 if seed is None else seed, video_dir=video_dir, progress=progress,
                                  label=Path(run).name)
@@ -95,11 +98,11 @@ def aggregate(per_seed: list[dict[str, Any]]) -> dict[str, Any]:
 
 
 def evaluate_runs(path: Path, trials: int, seed: int | None = None, video_dir: Path | None = None,
-                  progress: bool = True, spec=None, execution=None) -> dict[str, Any]:
+                  progress: bool = True, spec=None, execution=None, wrap=None) -> dict[str, Any]:
     runs = seed_runs(path)
     per_seed = []
     for run in runs:
         vdir = None if video_dir is None else Path(video_dir) / (run.name if len(runs) > 1 else "")
-        per_seed.append(evaluate_run(run, trials, seed, vdir, progress, spec=spec, execution=execution))
+        per_seed.append(evaluate_run(run, trials, seed, vdir, progress, spec=spec, execution=execution, wrap=wrap))
     return {"policy": str(path), "connector": per_seed[0]["connector"], "setup": per_seed[0]["setup"],
             "poses": per_seed[0]["poses"], **aggregate(per_seed), "per_seed": per_seed}

@@ -1,0 +1,1 @@
+"""Looking at episodes: Rerun recordings (rerun_view.py)."""
