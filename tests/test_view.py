@@ -75,3 +75,26 @@ def test_evaluate_rerun_logs_every_trial(tmp_path, capsys):
         assert sum(b.num_rows for b in entities[f"{prefix}/tcp_pose/dz_mm"]) == steps
         outcome = column(entities[f"{prefix}/outcome"], "TextLog:text")[0][0]
         assert outcome.startswith(("success", "failure: ")) and "depth" in outcome
+
+
+def test_view_of_a_robot_run_folder_shows_the_policy_and_its_failure(tmp_path, capsys):
+    from connector_bc.robot.runlog import EpisodeBuffer, RunLog
+    from connector_bc.rollout import EpisodeResult, StepRecord
+
+    log = RunLog(tmp_path / "run" / "runlog.zarr", image_size=8, attrs={"connector": "car_door"})
+    buffer = EpisodeBuffer()
+    for t in range(5):
+        obs = {"image": np.full((8, 8), 10 * t, np.uint8), "wrench": np.full(6, t, np.float32)}
+        info = {"time": 0.05 * t, "tcp_pose": np.array([0.0, 0.0, -1e-3 * t, 0.0])}
+        a = np.full(6, 0.5, np.float32)
+        buffer.add(StepRecord(t, obs, info, a, a, 0.01, False, 0, 0))
+    result = EpisodeResult(np.zeros(4), success=False, steps=5, failure="jammed")
+    log.add(buffer, result, connector="car_door", setup="car_door", policy="run-7", pose_index=0,
+            start_pose=np.zeros(4))
+    assert main(["view", str(tmp_path / "run"), "--save", str(tmp_path / "r.rrd")]) == 0
+    assert "policy, failure" in capsys.readouterr().out
+    entities = read_rrd(tmp_path / "r.rrd")
+    assert column(entities["/episode/actor"], "TextLog:text") == [["policy"]]
+    assert column(entities["/episode/outcome"], "TextLog:text") == [["failure: jammed, depth 4.00 mm"]]
+    np.testing.assert_allclose(np.concatenate(column(entities["/episode/depth_mm"], "Scalars:scalars")),
+                               [0, 1, 2, 3, 4], atol=1e-5)
