@@ -487,8 +487,13 @@ def import_lerobot(src: str | Path, out: str | Path, *, connector: str = "unknow
         if not np.array_equal(_column(rows, "episode_index", None), np.full(hi - lo, row["episode_index"])):
             raise LeRobotFormatError(f"{src}: episode {row['episode_index']}: rows {lo}:{hi} of data/ are not "
                                      f"all this episode's (dataset_from_index / dataset_to_index)")
+        wrench = _column(rows, wrench_key, 6).astype(np.float32)
+        if wrench_key == WRENCH and STATE in features and not np.array_equal(_column(rows, STATE, 6), wrench):
+            # the store has one low-dimensional input; a state that is not the wrench would be lost
+            raise LeRobotFormatError(f"{info_path}: features.{STATE} = {json.dumps(features[STATE])}: differs from "
+                                     f"{WRENCH} in episode {row['episode_index']}; connector-bc maps both to the wrench")
         step = {
-            "wrench": _column(rows, wrench_key, 6).astype(np.float32),
+            "wrench": wrench,
             "action": _column(rows, ACTION, 6).astype(np.float32),
             "time": (_column(rows, "time", None) if "time" in features
                      else _column(rows, "timestamp", None)).astype(np.float64),
