@@ -52,6 +52,10 @@ class EvaluateArgs:
     """torch CPU threads for the policy. 1 by default: the simulator shares the cores, and beside
     one training job on 2 cores, 100 trials took 9 min 15 s on torch's default (2 threads) and 34 s
     on 1 thread."""
+    workers: int = 1
+    """Run the trials in this many processes (spawned), each with its own env and a --threads
+    policy; the per-trial results equal those of 1 worker (evaluation/parallel.py). Not with
+    --video-dir or --rerun, which write the trials in order."""
 
 
 def evaluate(argv: list[str], prog: str) -> int:
@@ -65,6 +69,11 @@ def evaluate(argv: list[str], prog: str) -> int:
         raise SystemExit(f"{prog}: --trials = {args.trials}: must be >= 1")
     if args.threads < 1:
         raise SystemExit(f"{prog}: --threads = {args.threads}: must be >= 1")
+    if args.workers < 1:
+        raise ValueError(f"--workers {args.workers}: must be >= 1")
+    for flag, value in (("--video-dir", args.video_dir), ("--rerun", args.rerun)):
+        if args.workers > 1 and value is not None:
+            raise ValueError(f"--workers {args.workers}: {flag} needs --workers 1 (it writes the trials in order)")
     import torch
 
     torch.set_num_threads(args.threads)
@@ -76,13 +85,18 @@ def evaluate(argv: list[str], prog: str) -> int:
     setup = args.setup or default_setup(spec.name)
     factory = controller_factory(args.policy, setup)
     image_size = args.image_size or getattr(factory, "image_size", None) or 64
+    if args.workers > 1:
+        from connector_bc.evaluation.parallel import ControllerRecipe
+
+        factory = ControllerRecipe(args.policy, setup)  # each worker builds its own controller
     seed = 0 if args.seed is None else args.seed
     poses = random_start_poses(spec, args.trials, seed)
     recorder = _recorder(args)
     if recorder is not None:
         factory = recorder.wrap_factory(factory, args.policy)
     result = evaluate_controller(factory, spec, setup, poses, image_size=image_size, seed=seed,
-                                 video_dir=args.video_dir, label=args.policy, realism=args.realism)
+                                 video_dir=args.video_dir, label=args.policy, realism=args.realism,
+                                 workers=args.workers, threads=args.threads)
     if recorder is not None:
         recorder.outcomes(args.policy, result["episodes"])
         print(recorder.close())
@@ -133,7 +147,8 @@ def _evaluate_runs(args: EvaluateArgs, prog: str) -> int:
     recorder = _recorder(args)
     result = evaluate_runs(Path(args.policy), args.trials, args.seed, args.video_dir, spec=spec,
                            execution=ExecutionConfig.parse(args.execution), realism=args.realism,
-                           other_realism=args.other_realism, wrap=None if recorder is None else recorder.wrap)
+                           other_realism=args.other_realism, wrap=None if recorder is None else recorder.wrap,
+                           workers=args.workers, threads=args.threads)
     if recorder is not None:
         for run in result["per_seed"]:
             recorder.outcomes(Path(run["run"]).name, run["episodes"])

@@ -55,10 +55,21 @@ def evaluate_controller(
     progress: bool = True,
     label: str = "",
     realism=None,
+    workers: int = 1,
+    threads: int = 1,
 ) -> dict[str, Any]:
     """Run one episode per start pose. With ``video_dir``, every failure and the first success are
     written as MP4 videos with the wrench plot beside the frames. ``realism``: a profile or spec
-    string (sim/realism.py; default ideal); the result records its spec."""
+    string (sim/realism.py; default ideal); the result records its spec.
+
+    ``workers`` > 1 runs the trials in that many spawned processes (evaluation/parallel.py), each
+    with its own env and a ``threads``-thread controller; ``make_controller`` must then be a
+    ``ControllerRecipe``. Every trial gets the env state it has here, so the per-trial results equal
+    those of one worker, and one worker is this loop, unchanged."""
+    if workers > 1:
+        return _evaluate_parallel(make_controller, spec, setup, start_poses, image_size=image_size, seed=seed,
+                                  video_dir=video_dir, progress=progress, label=label, realism=realism,
+                                  workers=workers, threads=threads)
     from tqdm.auto import tqdm
 
     from connector_bc.evaluation.video import EpisodeVideo
@@ -99,5 +110,26 @@ def evaluate_controller(
     summary = summarise(episodes)
     summary["max_penetration_mm"] = max_pen * 1e3
     summary["realism"] = env.realism.spec
+    summary["episodes"] = episodes
+    return summary
+
+
+def _evaluate_parallel(make_controller, spec: ConnectorSpec, setup: str, start_poses: np.ndarray, *,
+                       image_size: int, seed: int, video_dir: Path | None, progress: bool, label: str, realism,
+                       workers: int, threads: int) -> dict[str, Any]:
+    from connector_bc.evaluation.parallel import ControllerRecipe, run_trials
+    from connector_bc.sim.realism import resolve_realism
+
+    if video_dir is not None:
+        # "every failure and the first success" needs the trials in order, in one process
+        raise ValueError(f"--workers {workers}: --video-dir needs --workers 1")
+    if not isinstance(make_controller, ControllerRecipe):
+        raise TypeError(f"evaluate_controller(workers={workers}): make_controller must be a ControllerRecipe "
+                        f"(a worker builds its own controller), got {type(make_controller).__name__}")
+    episodes, max_pen = run_trials(make_controller, spec, setup, start_poses, workers=workers, image_size=image_size,
+                                   seed=seed, realism=realism, threads=threads, progress=progress, label=label)
+    summary = summarise(episodes)
+    summary["max_penetration_mm"] = max_pen * 1e3
+    summary["realism"] = resolve_realism(realism).spec
     summary["episodes"] = episodes
     return summary

@@ -36,12 +36,14 @@ def run_dataset(run: Path):
 
 def evaluate_run(run: Path, trials: int, seed: int | None = None, video_dir: Path | None = None,
                  progress: bool = True, spec=None, execution=None, realism=None,
-                 other_realism: bool = False, wrap=None) -> dict[str, Any]:
+                 other_realism: bool = False, wrap=None, workers: int = 1, threads: int = 1) -> dict[str, Any]:
     """``spec``: evaluate on this connector instead of the one embedded in the run (the caller
     checked that it is meant). ``execution``: an ExecutionConfig (None: the paper's receding horizon).
     ``realism``: a profile or spec (None: the one the run's dataset was collected under); another
     one than the run's needs ``other_realism`` and is recorded as a domain shift.
-    ``wrap(controller, run_name)``: wraps the controller (evaluate --rerun logs every step)."""
+    ``wrap(controller, run_name)``: wraps the controller (evaluate --rerun logs every step).
+    ``workers`` > 1: the trials in that many processes, each loading the run itself with ``threads``
+    torch threads (runner.evaluate_controller); the per-trial results are those of one worker."""
     from connector_bc.connectors import spec_from_attrs
     from connector_bc.evaluation.runner import evaluate_controller, random_start_poses
     from connector_bc.policy.runtime import load_policy
@@ -67,9 +69,16 @@ def evaluate_run(run: Path, trials: int, seed: int | None = None, video_dir: Pat
     controller = with_execution(policy, execution)
     if wrap is not None:
         controller = wrap(controller, Path(run).name)
-    result = evaluate_controller(lambda s: controller, spec, setup, poses, image_size=policy.config.image_size,
+    make_controller = lambda s: controller  # noqa: E731
+    if workers > 1:
+        if wrap is not None:
+            raise ValueError(f"--workers {workers}: --rerun needs --workers 1")
+        from connector_bc.evaluation.parallel import ControllerRecipe
+
+        make_controller = ControllerRecipe(str(run), setup, execution)
+    result = evaluate_controller(make_controller, spec, setup, poses, image_size=policy.config.image_size,
                                  seed=0 if seed is None else seed, video_dir=video_dir, progress=progress,
-                                 label=Path(run).name, realism=asked)
+                                 label=Path(run).name, realism=asked, workers=workers, threads=threads)
     result["trained_realism"] = trained_realism.spec
     result["realism_shift"] = shifted
     demo_steps = store.episode_lengths[store.split_indices("train")]
@@ -108,13 +117,14 @@ def aggregate(per_seed: list[dict[str, Any]]) -> dict[str, Any]:
 
 def evaluate_runs(path: Path, trials: int, seed: int | None = None, video_dir: Path | None = None,
                   progress: bool = True, spec=None, execution=None, realism=None,
-                  other_realism: bool = False, wrap=None) -> dict[str, Any]:
+                  other_realism: bool = False, wrap=None, workers: int = 1, threads: int = 1) -> dict[str, Any]:
     runs = seed_runs(path)
     per_seed = []
     for run in runs:
         vdir = None if video_dir is None else Path(video_dir) / (run.name if len(runs) > 1 else "")
         per_seed.append(evaluate_run(run, trials, seed, vdir, progress, spec=spec, execution=execution,
-                                     realism=realism, other_realism=other_realism, wrap=wrap))
+                                     realism=realism, other_realism=other_realism, wrap=wrap,
+                                     workers=workers, threads=threads))
     return {"policy": str(path), "connector": per_seed[0]["connector"], "setup": per_seed[0]["setup"],
             "poses": per_seed[0]["poses"], "realism": per_seed[0]["realism"],
             "realism_shift": any(r["realism_shift"] for r in per_seed), **aggregate(per_seed), "per_seed": per_seed}
