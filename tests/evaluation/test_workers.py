@@ -86,3 +86,21 @@ def test_workers_errors_are_one_line(tmp_path, capsys, flags, expected):
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and expected in err, err
     assert not (tmp_path / "v").exists() and not (tmp_path / "e.rrd").exists()
+
+
+@pytest.mark.slow
+def test_a_trained_run_gives_the_same_trials_on_two_workers(tmp_path):
+    """The `evaluate --policy RUN` path (evaluation/runs.py): a tiny run, trained for one epoch,
+    evaluated on its stored test poses; each worker loads the run itself."""
+    store, run = tmp_path / "d.zarr", tmp_path / "run"
+    assert main(["collect", "--connector", "D", "--demos", "3", "--val", "1", "--test", "3", "--image-size", "32",
+                 "--out", str(store), "--seed", "0"]) == 0
+    assert main(["train", "--data", str(store), "--out", str(run), "--preset", "tiny", "--trials", "0",
+                 "--no-progress", "--threads", "1"]) == 0
+    for workers in (1, 2):
+        assert main(["evaluate", "--policy", str(run), "--trials", "3", "--workers", str(workers),
+                     "--json", str(tmp_path / f"w{workers}.json")]) == 0
+    one, two = (json.loads((tmp_path / f"w{w}.json").read_text())["per_seed"][0] for w in (1, 2))
+    assert [{k: e[k] for k in PER_TRIAL} for e in two["episodes"]] == \
+        [{k: e[k] for k in PER_TRIAL} for e in one["episodes"]]
+    assert two["poses"] == one["poses"] == "dataset test poses"
