@@ -2,7 +2,7 @@
 
 Target (issue 2): >= 300 steps/s with 96 px rendering, i.e. 15x real time at 20 Hz.
 Targets (issue 14), under the ``hardware`` realism profile: >= 300 steps/s with its 96 px render
-(the crop's field of view, supersampled 3x and area-resized) and >= 150 when rendering the full VGA
+(the crop's field of view, supersampled 2x and area-resized; "1x" without supersampling) and >= 150 when rendering the full VGA
 frame and resizing (``render = "vga"``).
 Each control step is 25 physics ticks of 2 ms with the force controller in Python.
 
@@ -27,6 +27,7 @@ from connector_bc.sim.scripted import BlindController, ExpertController  # noqa:
 
 _HW = PROFILES["hardware"]
 VGA = dataclasses.replace(_HW, camera=dataclasses.replace(_HW.camera, render="vga"))
+ALIASED = dataclasses.replace(_HW, camera=dataclasses.replace(_HW.camera, supersample=1))
 
 
 def measure(connector: str, setup: str, image_size: int | None, steps: int, controller=ExpertController,
@@ -63,6 +64,7 @@ def main() -> None:
              ("+ 64 px gray", 64, ExpertController), ("+ 96 px gray", 96, ExpertController),
              ("+ 96 px, blind", 96, BlindController), ("+ 224 px gray", 224, ExpertController),
              ("hardware 96 px", 96, ExpertController, "hardware"),
+             ("hw 96 px, 1x", 96, ExpertController, ALIASED),
              ("hardware VGA", 96, ExpertController, VGA)]
     for label, size, controller, *realism in cases:
         rate, contact = measure(args.connector, args.setup, size, args.steps, controller, *realism)

@@ -2,8 +2,8 @@
 
     .venv/bin/python scripts/table4_report.py docs/results/studies/cpu > docs/results/table4/table4.md
 
-A cell is "before" when its dataset came from demonstrator human-like-1 (no ``demonstrator`` field
-in its dataset spec), "after" when from the current one. Rows: A-D in the positioning setup and
+Rows per (demonstrator, image format): human-like-1 or -2, and images v1 (the grey-level bug) or
+v2 (fixed; sim/webcam.IMAGE_FORMAT). Only `ideal` cells. Rows: A-D in the positioning setup and
 the car door in its own setup, cpu scale, 108 demos, k = h = 10.
 """
 
@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from connector_bc.experiments.cells import cell_demonstrator, load_results
+from connector_bc.experiments.cells import cell_demonstrator, cell_images, load_results
 from connector_bc.experiments.report import paper_values
 
 ROWS = ("A", "B", "C", "D", "car_door")
@@ -50,9 +50,15 @@ def main(out: str) -> int:
           "| t_bc / t_demo | paper μ_SR ± σ_SR | paper t_human | paper t_bc / t_human |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     means: dict[str, list[float]] = {}
-    for version in ("human-like-1", "human-like-2"):
+    versions = {("human-like-1", 1): "human-like-1, images v1 (grey bug)",
+                ("human-like-2", 1): "human-like-2, images v1 (grey bug)",
+                ("human-like-1", 2): "human-like-1, images v2 (grey fix)",
+                ("human-like-2", 2): "human-like-2, images v2 (grey fix)"}
+    for (demonstrator, images), version in versions.items():
         for name in ROWS:
-            cells = [r for r in results if r["config"]["data"]["connector"] == name and cell_demonstrator(r) == version]
+            cells = [r for r in results if r["config"]["data"]["connector"] == name
+                     and cell_demonstrator(r) == demonstrator and cell_images(r) == images
+                     and r["config"]["data"].get("realism", "ideal") == "ideal"]
             if not cells:
                 continue
             s = _row(cells)

@@ -81,11 +81,15 @@ class CameraFactor:
     | ``render`` | ``supersample`` | how the frame is made, below; not a property of the camera |
 
     ``render = "vga"`` renders the full 640 × 480 frame, cuts the centre square and resizes it with
-    OpenCV's area filter: the literal path, but MuJoCo's software renderer takes ~15-30 ms for a VGA
-    frame here. ``"supersample"`` (default) renders only the crop's field of view, at
-    ``supersample`` × the output size, and area-resizes that: the same pinhole geometry and the same
-    anti-aliased edges (which carry the sub-pixel position a policy can use), at a fraction of the
-    cost. ``benchmarks/sim_speed.py`` times both.
+    OpenCV's area filter: the literal path, but MuJoCo's software renderer took 18.8 ms per VGA frame
+    here, against 3.7 ms at 96 px and 6.2 ms at 192 px (one run, both cores shared with studies).
+    ``"supersample"``
+    (default) renders only the crop's field of view at ``supersample`` × the output size and
+    area-resizes that: the same pinhole geometry, and edges that are anti-aliased as the webcam's
+    optics and resize make them (a grey level between two pixels carries the sub-pixel position a
+    policy can use; MuJoCo's ``offsamples`` stay 0 here), at a fraction of the cost. 2× gives each
+    edge pixel 5 grey levels before the noise; ``supersample = 1`` is the fastest and aliased.
+    ``benchmarks/sim_speed.py`` times them.
     """
 
     enabled: bool = False
@@ -103,11 +107,13 @@ class CameraFactor:
     flicker: float = 0.01
     latency_steps: int = 2
     render: str = "supersample"
-    supersample: int = 3
+    supersample: int = 2
 
     def __post_init__(self) -> None:
         if self.render not in ("supersample", "vga"):
             raise ValueError(f"CameraFactor.render = {self.render!r}; known: supersample, vga")
+        if self.supersample < 1:
+            raise ValueError(f"CameraFactor.supersample = {self.supersample}: must be >= 1")
         if self.crop is not None and not 16 <= self.crop <= self.frame_height:
             raise ValueError(f"CameraFactor.crop = {self.crop}: must be in [16, {self.frame_height}]")
 
