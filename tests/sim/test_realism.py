@@ -51,6 +51,20 @@ def test_spec_strings_are_canonical_and_errors_name_the_flag():
         fold_factor_flags(["--realism.ft", "maybe"])
 
 
+def test_one_value_of_a_factor_can_be_set_for_calibration_and_is_part_of_the_spec():
+    profile = resolve_realism("hardware:ft.noise_force=1.75,camera.distance=0.6")
+    assert profile.ft.noise_force == 1.75 and profile.camera.distance == 0.6 and profile.ft.enabled
+    assert profile.spec == "hardware:ft.noise_force=1.75,camera.distance=0.6"
+    assert resolve_realism(profile.spec).to_dict() == profile.to_dict()
+    assert resolve_realism("hardware:operator.lag_steps=5").operator.lag_steps == 5
+    assert fold_factor_flags(["--realism", "hardware", "--realism.ft.noise_force", "1.5"]) == \
+        ["--realism", "hardware:ft.noise_force=1.5"]
+    with pytest.raises(ValueError, match="FIELD one of noise_force"):
+        resolve_realism("hardware:ft.noise=1")
+    with pytest.raises(ValueError, match="'abc' is not a float"):
+        resolve_realism("hardware:ft.noise_force=abc")
+
+
 def test_ideal_is_the_twin_as_it_was_and_all_factors_off_equals_ideal():
     """Every factor draws from its own stream: with all of them off nothing may change."""
     for connector in ("car_door", "D"):

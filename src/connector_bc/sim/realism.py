@@ -229,11 +229,20 @@ class RealismProfile:
             changes[name] = dataclasses.replace(getattr(self, name), enabled=bool(on))
         return dataclasses.replace(self, **changes)
 
+    def with_values(self, factor: str, **values: Any) -> RealismProfile:
+        """This profile with some values of one factor changed (calibration, ablations)."""
+        return dataclasses.replace(self, **{factor: dataclasses.replace(getattr(self, factor), **values)})
+
     @property
     def spec(self) -> str:
-        """The canonical spec string: the base name, plus each factor that differs from it."""
-        base = PROFILES[self.name].enabled()
-        diffs = [f"{f}={'on' if on else 'off'}" for f, on in self.enabled().items() if on != base[f]]
+        """The canonical spec string: the base name, plus each factor switch and each value that
+        differs from it (``hardware:camera=off,ft.noise_force=1.75``)."""
+        base = PROFILES[self.name]
+        diffs = [f"{f}={'on' if on else 'off'}" for f, on in self.enabled().items() if on != base.enabled()[f]]
+        for f in FACTORS:
+            mine, theirs = getattr(self, f), getattr(base, f)
+            diffs += [f"{f}.{k.name}={_fmt(getattr(mine, k.name))}" for k in dataclasses.fields(mine)
+                      if k.name != "enabled" and getattr(mine, k.name) != getattr(theirs, k.name)]
         return self.name + (":" + ",".join(diffs) if diffs else "")
 
     def to_dict(self) -> dict[str, Any]:
@@ -258,8 +267,29 @@ PROFILES: dict[str, RealismProfile] = {"ideal": RealismProfile(), "hardware": _h
 DEFAULT_REALISM = "ideal"
 
 
+def _fmt(value: Any) -> str:
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+def _parse_value(text: str, spec: str, item: str, current: Any) -> Any:
+    """A value for a field whose current value is ``current`` (its type decides the parse)."""
+    if text == "None":
+        return None
+    try:
+        if isinstance(current, bool):
+            return {"true": True, "false": False}[text.lower()]
+        if isinstance(current, int) or (current is None and text.isdigit()):
+            return int(text)
+        if isinstance(current, float):
+            return float(text)
+    except (KeyError, ValueError):
+        raise ValueError(f"--realism {spec!r}: {item!r}: {text!r} is not a {type(current).__name__}") from None
+    return text
+
+
 def resolve_realism(spec: str | RealismProfile | None) -> RealismProfile:
-    """``"hardware"``, ``"hardware:camera=off,ft=off"``, ``"ideal:ft=on"`` or a profile."""
+    """``"hardware"``, ``"hardware:camera=off,ft=off"``, ``"ideal:ft=on"``,
+    ``"hardware:ft.noise_force=1.75"`` (one value of a factor) or a profile."""
     if isinstance(spec, RealismProfile):
         return spec
     text = (spec or DEFAULT_REALISM).strip()
@@ -267,14 +297,25 @@ def resolve_realism(spec: str | RealismProfile | None) -> RealismProfile:
     if name not in PROFILES:
         raise ValueError(f"--realism {text!r}: profile {name!r}; known: {', '.join(PROFILES)}")
     switches: dict[str, bool] = {}
+    profile = PROFILES[name]
     for item in filter(None, (part.strip() for part in rest.split(","))):
-        factor, eq, value = item.partition("=")
-        if not eq or value not in ("on", "off"):
-            raise ValueError(f"--realism {text!r}: {item!r}: expected FACTOR=on|off")
+        key, eq, value = item.partition("=")
+        factor, dot, field_name = key.partition(".")
         if factor not in FACTORS:
             raise ValueError(f"--realism {text!r}: factor {factor!r}; known: {', '.join(FACTORS)}")
+        if dot:
+            current = getattr(profile, factor)
+            names = [f.name for f in dataclasses.fields(current) if f.name != "enabled"]
+            if not eq or field_name not in names:
+                raise ValueError(f"--realism {text!r}: {item!r}: expected {factor}.FIELD=VALUE, FIELD one of "
+                                 f"{', '.join(names)}")
+            profile = profile.with_values(factor, **{field_name: _parse_value(value, text, item,
+                                                                              getattr(current, field_name))})
+            continue
+        if not eq or value not in ("on", "off"):
+            raise ValueError(f"--realism {text!r}: {item!r}: expected FACTOR=on|off or FACTOR.FIELD=VALUE")
         switches[factor] = value == "on"
-    return PROFILES[name].switched(**switches)
+    return profile.switched(**switches)
 
 
 def fold_factor_flags(argv: list[str]) -> list[str]:
