@@ -25,6 +25,7 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
     "model-info": ("connector_bc.policy.commands", "model_info", "Parameter counts, feature sizes and FLOPs of a policy."),
     "export-onnx": ("connector_bc.policy.commands", "export_onnx", "Export a trained run to ONNX."),
     "train": ("connector_bc.training.commands", "train", "Train a BC policy on a dataset."),
+    "improve": ("connector_bc.improve.commands", "improve", "Correct a policy with the operator's take-overs (HG-DAgger)."),
     "tune-baseline": ("connector_bc.baselines.commands", "tune_baseline", "Tune a rule-based search on validation poses."),
     "study": ("connector_bc.experiments.commands", "study", "Run a study of the paper (or `study report DIR`)."),
     "robot": ("connector_bc.robot.commands", "robot", "Real UR robot: `robot run` or `robot record`."),

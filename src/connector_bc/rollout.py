@@ -27,6 +27,16 @@ twin's: no wall-clock deadline (sim time is not wall time) and no extra limits (
 on its own force limit), so ``evaluate`` is unchanged. Hardware passes
 ``URConfig.loop_config()`` (docs/real_robot.md lists its defaults).
 
+**The gate: who holds the puck** (HG-DAgger, ``connector-bc improve``). With a ``gate``, the
+operator may take over at any step and hand back later. Every step the policy is asked first (so
+its history stays current and a hand-back is bumpless), then ``gate.decide(obs, info, action)``
+returns None (the policy's action goes) or the operator's action (it goes instead). Every
+:class:`StepRecord` says who acted (``actor``: ``policy`` or ``operator``); the safety checks, the
+clamp and the watchdog apply to whoever acts. ``EpisodeResult.operator_steps`` counts the
+operator's steps and ``interventions`` lists each take-over (step, reason, hand-back step).
+The twin's gate is the human-like demonstrator watching the policy, the UR's a SpaceMouse
+(``improve/gate.py``).
+
 ``on_record(StepRecord)`` sees every step with the observation the action was chosen from, the
 target actually sent, the latency and the misses: the run log (``robot/runlog.py``) and the
 teleop recorder are built on it.
@@ -64,6 +74,23 @@ class Controller(Protocol):
 
     def select_action(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> np.ndarray: ...
 
+
+class Gate(Protocol):
+    """Decides every step whether the operator overrides the policy (module docstring)."""
+
+    events: list[dict[str, Any]]
+    """One entry per take-over this episode: ``{"step", "reason", "handback"}`` (handback None
+    while the operator still drives or when it drove to the end)."""
+
+    def reset(self) -> None:
+        """A new episode: the policy holds the puck."""
+
+    def decide(self, obs: dict[str, np.ndarray], info: dict[str, Any], action: np.ndarray) -> np.ndarray | None:
+        """None: the policy's ``action`` goes; else the operator's action (6,)."""
+
+
+ACTORS = ("operator", "policy")
+"""Who chose a step's action (``StepRecord.actor``; data/schema.py stores the index)."""
 
 STOP_REASONS = ("deadline", "damage_limit", "workspace", "interrupted", "invalid_action", "invalid_sensor")
 
@@ -162,6 +189,8 @@ class StepRecord:
     missed: bool
     consecutive_misses: int
     misses: int
+    actor: str = "policy"
+    """Who chose ``action``: ``policy``, or ``operator`` when a gate had taken over."""
 
 
 @dataclass
@@ -177,6 +206,10 @@ class EpisodeResult:
     """A sentence for the operator, e.g. "|F| = 63.2 N > 50 N"."""
     misses: int = 0
     max_latency_s: float = 0.0
+    operator_steps: int = 0
+    """Steps the operator drove (a gate's take-overs); 0 without a gate."""
+    interventions: list[dict[str, Any]] = field(default_factory=list)
+    """The gate's take-overs: ``{"step", "reason", "handback"}`` each."""
 
 
 StepCallback = Callable[[int, dict[str, np.ndarray], np.ndarray, dict[str, Any]], None]
@@ -230,9 +263,11 @@ def _safety_stop(config: RunLoopConfig, obs: dict[str, np.ndarray], info: dict[s
 
 def run_episode(robot: Robot, controller: Controller, start_pose: np.ndarray | None,
                 on_step: StepCallback | None = None, max_steps: int = 300, *,
-                config: RunLoopConfig | None = None, on_record: RecordCallback | None = None) -> EpisodeResult:
+                config: RunLoopConfig | None = None, on_record: RecordCallback | None = None,
+                gate: Gate | None = None) -> EpisodeResult:
     """Roll ``controller`` out on ``robot`` from ``start_pose`` until the robot reports done, the
     step limit, or a stop of the watchdog and safety limits of ``config`` (module docstring).
+    ``gate``: the operator may take over (module docstring, "The gate").
 
     ``on_step(t, obs, target, info)`` sees every step after it ran (videos); ``on_record`` sees
     the :class:`StepRecord` before it is sent (logs). ``robot.stop()`` always runs.
@@ -240,7 +275,7 @@ def run_episode(robot: Robot, controller: Controller, start_pose: np.ndarray | N
     config = config or RunLoopConfig()
     limits = config.action_limits
     clock = time.perf_counter
-    steps = misses = consecutive = 0
+    steps = misses = consecutive = operator_steps = 0
     max_latency = 0.0
     stop: tuple[str, str] | None = None
     info: dict[str, Any] = {}
@@ -249,6 +284,8 @@ def run_episode(robot: Robot, controller: Controller, start_pose: np.ndarray | N
             obs, info = robot.reset(start_pose)
             t_obs = clock()
             controller.reset()
+            if gate is not None:
+                gate.reset()
             done = False
             while not done and steps < max_steps:
                 caught = interrupted()
@@ -256,6 +293,12 @@ def run_episode(robot: Robot, controller: Controller, start_pose: np.ndarray | N
                 if stop is not None:
                     break
                 action = np.asarray(controller.select_action(obs, info), dtype=np.float32).reshape(6)
+                actor = "policy"
+                if gate is not None:
+                    override = gate.decide(obs, info, action)
+                    if override is not None:
+                        actor, action = "operator", np.asarray(override, dtype=np.float32).reshape(6)
+                        operator_steps += 1
                 if not np.all(np.isfinite(action)):
                     stop = ("invalid_action", f"action {action.tolist()}")
                     break
@@ -269,7 +312,8 @@ def run_episode(robot: Robot, controller: Controller, start_pose: np.ndarray | N
                 else:
                     consecutive = 0
                 if on_record is not None:
-                    on_record(StepRecord(steps, obs, info, action, target, latency, missed, consecutive, misses))
+                    on_record(StepRecord(steps, obs, info, action, target, latency, missed, consecutive, misses,
+                                         actor=actor))
                 if missed and consecutive >= config.max_consecutive_misses:
                     stop = ("deadline", f"{consecutive} deadline misses in a row (last {latency * 1e3:.0f} ms > "
                                         f"{config.deadline_s * 1e3:.0f} ms)")
@@ -294,4 +338,6 @@ def run_episode(robot: Robot, controller: Controller, start_pose: np.ndarray | N
         stop_detail=detail,
         misses=misses,
         max_latency_s=max_latency,
+        operator_steps=operator_steps,
+        interventions=[dict(e) for e in gate.events] if gate is not None else [],
     )

@@ -95,6 +95,10 @@ def info(argv: list[str], prog: str) -> int:
     for name in ("splits", "connectors", "setups", "sources"):
         value = ", ".join(f"{k} {v}" for k, v in summary[name].items()) or "-"
         lines.append(f"{name:<16} {value}")
+    a = summary["actor_steps"]
+    lines.append(f"interventions    {summary['interventions']} episodes  (operator {a['intervention_operator']} "
+                 f"steps, policy {a['intervention_policy']} steps)")
+    lines.append(f"steps by actor   operator {a['operator']}, policy {a['policy']}")
     modes = ", ".join(f"{k} {v}" for k, v in summary["failure_modes"].items())
     lines.append(f"failed attempts  {summary['failed_attempts']}" + (f"  ({modes})" if modes else ""))
     lines.append("planned poses    " + ", ".join(f"{k} {v}" for k, v in summary["planned_poses"].items()))

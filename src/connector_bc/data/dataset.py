@@ -16,6 +16,20 @@ A sample at step t of episode m (0-based, see :mod:`connector_bc.demos.recorder`
 - ``"drop"``: only t with t+h <= T, so every target is real: the paper's sum over t = 1..T_m − h
   (T − h + 1 samples per episode with our index offset of one).
 
+**Who acted** (``SamplerConfig.learn_from``; data/schema.py's ``data/actor``): demos are operator
+steps throughout; an intervention episode (``connector-bc improve``) mixes the policy's steps and the
+operator's corrections.
+- ``"all"`` (default): every step is a sample. ``operator_weight`` makes a sample at an operator
+  step of an intervention episode that many times likelier to be drawn than any other
+  (``sample_weights``; None = balanced: those samples together weigh as much as all others, as in
+  Intervention Weighted Regression, Mandlekar et al. 2020). 1 = no weighting.
+- ``"operator"`` (HG-DAgger, Kelly et al. 2019): only operator steps are samples, and targets of
+  the horizon that fall on policy steps are masked (``action.mask`` False): the policy learns only
+  the operator's labels, from the states its own mistakes led to.
+
+``max_episodes`` counts the episodes that are not interventions; every intervention episode of the
+split is used.
+
 Augmentation (training split only, see :mod:`.augment`) draws from
 ``default_rng([seed, epoch, index])``: call :meth:`DemoDataset.set_epoch` once per epoch.
 """
@@ -31,6 +45,7 @@ import torch
 
 from connector_bc.data import keys
 from connector_bc.data.augment import AugmentConfig, augment_history
+from connector_bc.data.schema import OPERATOR
 from connector_bc.data.normalization import NormStats, compute_stats
 from connector_bc.data.store import DemoStore
 
@@ -52,6 +67,11 @@ class SamplerConfig:
     seed: int = 0
     std_floor: float = 1e-6
     """Lower bound of every normalisation std (a constant channel would otherwise divide by 0)."""
+    learn_from: Literal["all", "operator"] = "all"
+    """Which steps are samples and targets (module docstring, "Who acted")."""
+    operator_weight: float | None = 1.0
+    """With ``learn_from="all"``: the sampling weight of operator steps of intervention episodes
+    (None = balanced against all other samples; 1 = no weighting)."""
 
     def __post_init__(self) -> None:
         if self.history < 1 or self.horizon < 1:
@@ -60,6 +80,10 @@ class SamplerConfig:
             raise ValueError(f"episode_end must be 'pad' or 'drop', got {self.episode_end!r}")
         if self.max_episodes is not None and self.max_episodes < 1:
             raise ValueError(f"max_episodes must be >= 1 or None, got {self.max_episodes}")
+        if self.learn_from not in ("all", "operator"):
+            raise ValueError(f"learn_from must be 'all' or 'operator', got {self.learn_from!r}")
+        if self.operator_weight is not None and not self.operator_weight > 0:
+            raise ValueError(f"operator_weight must be > 0 or None, got {self.operator_weight}")
 
 
 class _Arrays:
@@ -111,13 +135,38 @@ class DemoDataset(torch.utils.data.Dataset):
         if in_memory is None:
             in_memory = self.store.n_steps * (h * w + 4 * 6) <= config.max_memory_bytes
         self._arrays = _Arrays(self.store, ("image", "wrench", "action"), in_memory)
+        self._operator = self.store.actors() == OPERATOR  # (T_total,) bool
         self.stats = stats if stats is not None else self._train_stats()
         self._index = self._build_index()  # (n, 3): global start of the episode, T, t
+        if len(self._index) == 0:
+            raise ValueError(f"{self.store.path}: no {split!r} samples (learn_from={config.learn_from!r})")
+        self.sample_weights = self._sample_weights()
 
     def _select(self, split: str) -> np.ndarray:
         episodes = self.store.split_indices(split)
         m = self.config.max_episodes
-        return episodes if m is None else episodes[:m]
+        if m is None:
+            return episodes
+        intervention = self._interventions()[episodes]
+        return np.sort(np.concatenate([episodes[~intervention][:m], episodes[intervention]]))
+
+    def _interventions(self) -> np.ndarray:
+        """(E,) bool: which episodes of the store are interventions."""
+        return self.store.episodes_table()["source"].astype(str) == "intervention"
+
+    def _sample_weights(self) -> np.ndarray | None:
+        """(n,) float64 sampling weights, or None for uniform (module docstring, "Who acted")."""
+        if self.config.learn_from != "all" or self.config.operator_weight == 1.0:
+            return None
+        steps = self._index[:, 0] + self._index[:, 2]
+        episode = np.searchsorted(self.store.episode_ends, steps, side="right")
+        corrected = self._operator[steps] & self._interventions()[episode]
+        if not corrected.any() or corrected.all():
+            return None
+        w = self.config.operator_weight
+        if w is None:  # balanced: the corrections weigh as much as all other samples together
+            w = float((~corrected).sum()) / float(corrected.sum())
+        return np.where(corrected, w, 1.0)
 
     def _train_stats(self) -> NormStats:
         train = self.episodes if self.split == "train" else self._select("train")
@@ -139,6 +188,8 @@ class DemoDataset(torch.utils.data.Dataset):
             length = sl.stop - sl.start
             last = length - 1 if self.config.episode_end == "pad" else length - self.config.horizon
             t = np.arange(0, last + 1)
+            if self.config.learn_from == "operator":
+                t = t[self._operator[sl.start + t]]
             rows.append(np.stack([np.full_like(t, sl.start), np.full_like(t, length), t], axis=1))
         return np.concatenate(rows) if rows else np.zeros((0, 3), np.int64)
 
@@ -171,6 +222,8 @@ class DemoDataset(torch.utils.data.Dataset):
         rel_a = np.arange(t, t + h)
         act_mask = rel_a < length
         act_idx = start + np.minimum(rel_a, length - 1)  # past the end: repeat the last action
+        if self.config.learn_from == "operator":
+            act_mask = act_mask & self._operator[act_idx]  # the policy's own steps are no labels
 
         images = self._arrays.window("image", obs_idx).astype(np.float32)  # (k, H, W)
         if self.augmenting:

@@ -28,6 +28,20 @@ def step_statistics(lengths: np.ndarray) -> dict[str, float]:
     }
 
 
+def actor_steps(store: DemoStore) -> dict[str, int]:
+    """Steps per actor (``schema.ACTORS``), over all committed episodes and over the intervention
+    episodes alone (the operator's effort in ``connector-bc improve``)."""
+    from connector_bc.data import schema
+
+    actors = store.actors()
+    sources = store.episodes_table()["source"].astype(str)
+    in_intervention = np.repeat(sources == "intervention", store.episode_lengths)
+    out = {name: int(np.sum(actors == code)) for code, name in enumerate(schema.ACTORS)}
+    out.update({f"intervention_{name}": int(np.sum((actors == code) & in_intervention))
+                for code, name in enumerate(schema.ACTORS)})
+    return out
+
+
 def summarize_store(path: str | Path) -> dict[str, Any]:
     """A JSON-serialisable summary of a store (committed episodes only)."""
     store = DemoStore.open(path, mode="r")
@@ -47,6 +61,8 @@ def summarize_store(path: str | Path) -> dict[str, Any]:
         "connectors": dict(Counter(table["connector"].astype(str).tolist())),
         "setups": dict(Counter(table["setup"].astype(str).tolist())),
         "sources": dict(Counter(table["source"].astype(str).tolist())),
+        "interventions": int(np.sum(table["source"].astype(str) == "intervention")),
+        "actor_steps": actor_steps(store),
         "splits": dict(Counter(splits.tolist())),
         "failed_attempts": len(failed["attempt"]),
         "failure_modes": dict(Counter(failed["failure"].astype(str).tolist())),

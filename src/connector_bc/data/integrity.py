@@ -37,6 +37,15 @@ def episode_checksum(data: Mapping[str, np.ndarray]) -> str:
     return digest.hexdigest()
 
 
+def actor_checksum(actor: np.ndarray) -> str:
+    """SHA-256 of one episode's ``data/actor`` column, as stored (format >= 3)."""
+    value = np.ascontiguousarray(np.asarray(actor, dtype=schema.ACTOR.dtype).reshape(-1))
+    digest = hashlib.sha256(schema.ACTOR_COLUMN.encode())
+    digest.update(str(value.shape).encode())
+    digest.update(value.tobytes())
+    return digest.hexdigest()
+
+
 def missing_chunk_coords(root_path: Path, arr: zarr.Array, rows: int) -> list[tuple[int, ...]]:
     """Grid coordinates of the chunks that cover rows [0, rows) of ``arr`` and are not on disk."""
     if rows <= 0:
@@ -56,6 +65,8 @@ def missing_chunks(root_path: Path, arr: zarr.Array, rows: int) -> list[str]:
 def committed_arrays(root: zarr.Group, n_steps: int, n_episodes: int) -> dict[str, int]:
     """Every array of the store with the number of its rows that are committed."""
     out = {f"data/{key}": n_steps for key in schema.STEP_KEYS}
+    if f"data/{schema.ACTOR_COLUMN}" in root:
+        out[f"data/{schema.ACTOR_COLUMN}"] = n_steps
     out["meta/episode_ends"] = n_episodes
     episodes = root["meta/episodes"]
     out.update({f"meta/episodes/{name}": n_episodes for name in episodes.array_keys()})
@@ -84,13 +95,16 @@ def first_line(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {text[0] if text else ''}"[:200]
 
 
-def deep_check(root: zarr.Group, ends: np.ndarray, checksums: np.ndarray | None) -> list[str]:
+def deep_check(root: zarr.Group, ends: np.ndarray, checksums: np.ndarray | None,
+               actor_checksums: np.ndarray | None = None) -> list[str]:
     """Decode every chunk of every data array (one problem per unreadable chunk) and compare the
-    per-episode checksums (one problem per mismatching episode)."""
+    per-episode checksums (one problem per mismatching episode); ``actor_checksums`` (format >= 3)
+    those of the actor column."""
     problems: list[str] = []
     n_steps = int(ends[-1]) if len(ends) else 0
     readable = {}
-    for key in schema.STEP_KEYS:
+    actor = actor_checksums is not None and f"data/{schema.ACTOR_COLUMN}" in root
+    for key in [*schema.STEP_KEYS, *([schema.ACTOR_COLUMN] if actor else [])]:
         arr = root[f"data/{key}"]
         ok = True
         for lo in range(0, n_steps, arr.chunks[0]):
@@ -109,8 +123,12 @@ def deep_check(root: zarr.Group, ends: np.ndarray, checksums: np.ndarray | None)
         if checksums[i] and episode_checksum(data) != checksums[i]:
             problems.append(f"episode {i} (rows {lo}-{hi - 1}): checksum mismatch: its data changed after it was "
                             "written")
+        if actor and actor_checksums[i] and \
+                actor_checksum(root[f"data/{schema.ACTOR_COLUMN}"][int(lo):int(hi)]) != actor_checksums[i]:
+            problems.append(f"episode {i} (rows {lo}-{hi - 1}): actor_checksum mismatch: data/{schema.ACTOR_COLUMN} "
+                            "changed after it was written")
     return problems
 
 
-__all__ = ["committed_arrays", "deep_check", "episode_checksum", "fast_check", "first_line", "missing_chunk_coords",
+__all__ = ["actor_checksum", "committed_arrays", "deep_check", "episode_checksum", "fast_check", "first_line", "missing_chunk_coords",
            "missing_chunks"]

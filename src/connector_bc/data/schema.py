@@ -3,6 +3,7 @@
 ```
 <store>/                          root attrs: format, format_version, image_size, control_hz, ...
   data/<key>                      per-step arrays, all episodes concatenated along axis 0
+  data/actor          (T,) uint8  who acted at each step (format >= 3): ACTORS[code]
   meta/episode_ends   (E,) int64  end index (exclusive) of each episode; written LAST
   meta/episodes/<field> (E, ...)  per-episode metadata (EPISODE_FIELDS)
   meta/failed_attempts/<field>    one row per failed attempt (FAILED_FIELDS); `attempt` written last
@@ -21,16 +22,34 @@ from dataclasses import dataclass
 import numpy as np
 
 FORMAT = "connector_bc.demos"
-FORMAT_VERSION = 2
+FORMAT_VERSION = 3
 """2 adds ``meta/episodes/checksum`` (SHA-256 of the episode's per-step arrays, data/integrity.py).
-A v1 store is read as it is and upgraded in place when opened for appending."""
+3 adds ``data/actor`` (who acted at each step, ``ACTORS``) and ``meta/episodes/actor_checksum``
+(its SHA-256, data/integrity.py; ``checksum`` still covers STEP_KEYS alone). An older store is read as it is (a missing actor column reads as
+``default_actor(source)`` for every step: ``operator`` for demos, ``policy`` for run logs) and is
+upgraded in place when opened for appending."""
 MIN_FORMAT_VERSION = 1
 
 # "test" and "policy" mark the episodes of a run log (`connector-bc robot run`): a policy's
 # rollouts on test poses, stored in the same layout so that failures can be replayed
 SPLITS = ("train", "val", "test")
 POSE_SETS = ("train", "val", "test")
-SOURCES = ("expert", "spacemouse", "keyboard", "policy")
+SOURCES = ("expert", "spacemouse", "keyboard", "policy", "intervention")
+"""``intervention``: a rollout of a policy in which the operator took over at least once
+(``connector-bc improve``, HG-DAgger); its ``data/actor`` says who drove each step, and its
+``pose_index`` is -1 (a fresh start pose, not one of ``meta/start_poses``)."""
+
+ACTORS = ("operator", "policy")
+"""``data/actor`` codes: 0 = the operator (a person, a scripted demonstrator, the SpaceMouse),
+1 = the policy."""
+OPERATOR, POLICY = 0, 1
+ACTOR_COLUMN = "actor"
+
+
+def default_actor(source: str) -> int:
+    """The actor of every step of an episode without an actor column (stores before format 3, or
+    an episode added without one): the policy for a run log's rollouts, else the operator."""
+    return POLICY if source == "policy" else OPERATOR
 
 
 @dataclass(frozen=True)
@@ -55,11 +74,13 @@ STEP_KEYS: dict[str, Column] = {
     "privileged_pose": Column("float32", (4,), "true (dx,dy,dz,dyaw) of the plug tip; analysis only"),
 }
 
+ACTOR = Column("uint8", (), "who chose this step's action: 0 operator, 1 policy (format >= 3)")
+
 # Per-episode metadata, meta/episodes/<field>.
 EPISODE_FIELDS: dict[str, Column] = {
     "connector": Column("str"),
     "setup": Column("str"),
-    "source": Column("str", doc="expert | spacemouse | keyboard"),
+    "source": Column("str", doc="expert | spacemouse | keyboard | policy | intervention"),
     "split": Column("str", doc="train | val"),
     "pose_index": Column("int64", doc="row of meta/start_poses/<split> this episode started from"),
     "start_pose": Column("float64", (4,), "(dx, dy, dz, dyaw), socket frame, m and rad"),
@@ -68,13 +89,15 @@ EPISODE_FIELDS: dict[str, Column] = {
     "seed": Column("int64", doc="controller seed of the recorded attempt"),
     "attempt": Column("int64", doc="0 for a first try; n after n failed attempts at this pose"),
     "checksum": Column("str", doc="SHA-256 of the episode's per-step arrays (format >= 2)"),
+    "actor_checksum": Column("str", doc="SHA-256 of the episode's data/actor (format >= 3)"),
 }
-V1_EPISODE_FIELDS = {k: v for k, v in EPISODE_FIELDS.items() if k != "checksum"}
+V2_EPISODE_FIELDS = {k: v for k, v in EPISODE_FIELDS.items() if k != "actor_checksum"}
+V1_EPISODE_FIELDS = {k: v for k, v in V2_EPISODE_FIELDS.items() if k != "checksum"}
 
 
 def episode_fields(version: int) -> dict[str, Column]:
     """The per-episode fields a store of ``version`` has."""
-    return EPISODE_FIELDS if version >= 2 else V1_EPISODE_FIELDS
+    return EPISODE_FIELDS if version >= 3 else V2_EPISODE_FIELDS if version >= 2 else V1_EPISODE_FIELDS
 
 # Failed attempts, meta/failed_attempts/<field>. Never training data, always counted.
 FAILED_FIELDS: dict[str, Column] = {

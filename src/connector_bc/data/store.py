@@ -111,6 +111,7 @@ class DemoStore:
                 _create(data, key, col, (height, width), schema.image_chunk_len(height, width))
             else:
                 _create(data, key, col, col.trailing, schema.STEP_CHUNK)
+        _create(data, schema.ACTOR_COLUMN, schema.ACTOR, (), schema.STEP_CHUNK)
         episodes = meta.create_group("episodes")
         for name, col in schema.EPISODE_FIELDS.items():
             _create(episodes, name, col, col.trailing, schema.META_CHUNK)
@@ -151,6 +152,8 @@ class DemoStore:
             store.truncate_uncommitted()
             if version < 2:
                 store._upgrade_to_v2()
+            if version < 3:
+                store._upgrade_to_v3()
         return store
 
     def _upgrade_to_v2(self) -> None:
@@ -171,6 +174,25 @@ class DemoStore:
             if sums:
                 _append(episodes["checksum"], np.asarray(sums, dtype=schema.EPISODE_FIELDS["checksum"].np_dtype()))
         self._root.attrs["format_version"] = 2
+
+    def _upgrade_to_v3(self) -> None:
+        """Add ``data/actor`` (every step of an episode: ``schema.default_actor`` of its source, what
+        it reads as before) and its per-episode checksums. Rerun from the start if it was cut off:
+        the version is written last."""
+        from connector_bc.data.integrity import actor_checksum
+
+        data, episodes = self._root["data"], self._root["meta/episodes"]
+        for group, name in ((data, schema.ACTOR_COLUMN), (episodes, "actor_checksum")):
+            if name in group:
+                del group[name]
+        _create(data, schema.ACTOR_COLUMN, schema.ACTOR, (), schema.STEP_CHUNK)
+        _create(episodes, "actor_checksum", schema.EPISODE_FIELDS["actor_checksum"], (), schema.META_CHUNK)
+        actors = self.actors()
+        if len(actors):
+            _append(data[schema.ACTOR_COLUMN], actors)
+            sums = [actor_checksum(actors[self.episode_slice(i)]) for i in range(self.n_episodes)]
+            _append(episodes["actor_checksum"], np.asarray(sums, dtype=schema.EPISODE_FIELDS["actor_checksum"].np_dtype()))
+        self._root.attrs["format_version"] = 3
 
     @property
     def format_version(self) -> int:
@@ -216,6 +238,10 @@ class DemoStore:
         steps = len(data["action"])
         if steps == 0:
             raise ValueError("cannot add an empty episode")
+        if self.format_version < 3:
+            raise StoreError(f"{self.path}: format v{self.format_version} is read-only here; open it with mode='a' "
+                             "to upgrade it")
+        actor = self._actor_column(data, meta, steps)
         arrays = {}
         for key, col in schema.STEP_KEYS.items():
             value = np.asarray(data[key], dtype=col.dtype)
@@ -225,14 +251,38 @@ class DemoStore:
             arrays[key] = value
         from connector_bc.data.integrity import episode_checksum
 
+        from connector_bc.data.integrity import actor_checksum
+
         for key, value in arrays.items():
             _append(self._root[f"data/{key}"], value)
-        row = {**asdict(meta), "steps": steps, "checksum": episode_checksum(arrays)}
+        _append(self._root[f"data/{schema.ACTOR_COLUMN}"], actor)
+        row = {**asdict(meta), "steps": steps, "checksum": episode_checksum(arrays),
+               "actor_checksum": actor_checksum(actor)}
         self._append_row("meta/episodes", schema.episode_fields(self.format_version), row)
         end = self.n_steps + steps
         _append(self._root["meta/episode_ends"], np.array([end], dtype=np.int64))  # the commit
         self._ends = np.append(self._ends, end)
         return self.n_episodes - 1
+
+    @staticmethod
+    def _actor_column(data: Mapping[str, np.ndarray], meta: EpisodeMeta, steps: int) -> np.ndarray:
+        """``data["actor"]`` as codes (names or codes accepted); without one, the source's default.
+        An intervention episode must say who drove each step."""
+        if schema.ACTOR_COLUMN not in data:
+            if meta.source == "intervention":
+                raise ValueError("an intervention episode needs data['actor'] (who drove each step)")
+            return np.full(steps, schema.default_actor(meta.source), dtype=np.uint8)
+        actor = np.asarray(data[schema.ACTOR_COLUMN])
+        if actor.dtype.kind in ("U", "S", "O", "T"):
+            unknown = sorted(set(actor.astype(str).tolist()) - set(schema.ACTORS))
+            if unknown:
+                raise ValueError(f"data['actor']: unknown actor {unknown[0]!r} (known: {', '.join(schema.ACTORS)})")
+            actor = np.array([schema.ACTORS.index(a) for a in actor.astype(str)], dtype=np.uint8)
+        if actor.shape != (steps,):
+            raise ValueError(f"data['actor'] has shape {actor.shape}, expected {(steps,)}")
+        if actor.size and int(actor.max()) >= len(schema.ACTORS):
+            raise ValueError(f"data['actor']: code {int(actor.max())} is not one of 0..{len(schema.ACTORS) - 1}")
+        return actor.astype(np.uint8)
 
     def add_failed_attempt(self, failed: FailedAttempt) -> None:
         """Record one failed attempt (the ``attempt`` column is written last, as the commit)."""
@@ -271,6 +321,8 @@ class DemoStore:
 
         for key in schema.STEP_KEYS:
             cut(f"data/{key}", self.n_steps)
+        if f"data/{schema.ACTOR_COLUMN}" in self._root:
+            cut(f"data/{schema.ACTOR_COLUMN}", self.n_steps)
         for name in schema.episode_fields(self.format_version):
             cut(f"meta/episodes/{name}", self.n_episodes)
         n_failed = self._root[f"meta/failed_attempts/{schema.FAILED_COMMIT}"].shape[0]
@@ -297,6 +349,19 @@ class DemoStore:
     def step_data(self, key: str) -> np.ndarray:
         """One per-step key over all committed episodes, as a numpy array (T_total, ...)."""
         return np.asarray(self._root[f"data/{key}"][: self.n_steps])
+
+    def actors(self) -> np.ndarray:
+        """(T_total,) uint8 actor codes (``schema.ACTORS``) of all committed steps; a store without
+        the column (format < 3) reads as ``schema.default_actor`` of each episode's source."""
+        if f"data/{schema.ACTOR_COLUMN}" in self._root and self.format_version >= 3:
+            return np.asarray(self._root[f"data/{schema.ACTOR_COLUMN}"][: self.n_steps], dtype=np.uint8)
+        sources = read_column(self._root["meta/episodes/source"], self.n_episodes)
+        return np.repeat(np.array([schema.default_actor(s) for s in sources], dtype=np.uint8),
+                         self.episode_lengths).astype(np.uint8)
+
+    def episode_actors(self, index: int) -> np.ndarray:
+        """The actor names of one episode's steps, e.g. ``["policy", "policy", "operator", ...]``."""
+        return np.asarray(schema.ACTORS)[self.actors()[self.episode_slice(index)]]
 
     def episodes_table(self) -> dict[str, np.ndarray]:
         """meta/episodes/<field> for the committed episodes."""

@@ -187,6 +187,27 @@ def _validate(path: Path, report: Report, deep: bool) -> None:
             if key == "action" and np.any(np.abs(values[np.isfinite(values)]) > 1.0 + 1e-6):
                 report.problems.append(f"{name}: values outside [-1, 1] (max |a| = {np.nanmax(np.abs(values)):.3g})")
 
+    # data/actor (format >= 3): who acted at each step
+    if isinstance(version, int) and version >= 3:
+        name = f"data/{schema.ACTOR_COLUMN}"
+        if name not in root:
+            report.problems.append(f"{name}: missing (format v{version} has a per-step actor column)")
+        else:
+            arr = root[name]
+            if _check_column(report, arr, name, schema.ACTOR, ()) and name not in missing:
+                if arr.shape[0] < n_steps:
+                    report.problems.append(f"{name}: truncated, {arr.shape[0]} steps but meta/episode_ends[-1] = "
+                                           f"{n_steps}")
+                elif n_steps:
+                    values = np.asarray(arr[:n_steps])
+                    bad = np.flatnonzero(values >= len(schema.ACTORS))
+                    if len(bad):
+                        report.problems.append(f"{name}[{bad[0]}] = {values[bad[0]]}: not an actor code (0..."
+                                               f"{len(schema.ACTORS) - 1}: {', '.join(schema.ACTORS)})")
+    elif isinstance(version, int) and version >= schema.MIN_FORMAT_VERSION:
+        report.notes.append(f"format v{version}: no per-step actor column; every step reads as the operator's "
+                            "(a run log's as the policy's); opening the store for appending adds it")
+
     # meta/episodes/*
     meta = root.get("meta")
     episodes = meta.get("episodes") if meta is not None else None
@@ -223,6 +244,9 @@ def _validate(path: Path, report: Report, deep: bool) -> None:
         checksums = None
         if "checksum" in episodes and episodes["checksum"].shape[0] >= n_episodes:
             checksums = read_column(episodes["checksum"], n_episodes)
-        report.problems += deep_check(root, ends, checksums)
+        actor_sums = None
+        if "actor_checksum" in episodes and episodes["actor_checksum"].shape[0] >= n_episodes:
+            actor_sums = read_column(episodes["actor_checksum"], n_episodes)
+        report.problems += deep_check(root, ends, checksums, actor_sums)
         if checksums is None:
             report.notes.append("deep: chunks decoded; no checksums to compare (format v1)")

@@ -137,6 +137,10 @@ class SpaceMouseController:
         b = self.config.discard_button
         if b is not None and b < len(buttons) and buttons[b]:
             raise EpisodeAborted("discard button pressed")
+        return self.to_action(values)
+
+    def to_action(self, values: np.ndarray) -> np.ndarray:
+        """Raw deflections (``read_axes``) -> the target wrench (module docstring's table)."""
         return np.clip(self._signs * _dead_zone(values, self.config.deadzone), -1.0, 1.0).astype(np.float32)
 
     def close(self) -> None:

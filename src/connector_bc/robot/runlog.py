@@ -3,7 +3,7 @@
 :class:`EpisodeBuffer` collects the :class:`~connector_bc.rollout.StepRecord` s of one episode
 (``run_episode(..., on_record=buffer.add)``). :meth:`EpisodeBuffer.data` gives the store's
 ``STEP_KEYS`` with the recorder's alignment (step t: the observation and the target chosen from
-it); on hardware ``privileged_pose`` holds the robot's own tip pose relative to the taught socket
+it); in the twin ``privileged_pose`` is the true relative pose; on hardware it holds the robot's own tip pose relative to the taught socket
 pose (``info["tcp_pose"]``), the best estimate there is, NaN where a robot reports none.
 
 :class:`RunLog` writes a run (``connector-bc robot run``) to a store created by
@@ -51,6 +51,14 @@ LOG_KEYS: dict[str, tuple[str, tuple[int, ...]]] = {
 RUN_FIELDS = ("policy", "failure", "stop_reason", "stop_detail")
 
 
+def _pose(info: Mapping[str, Any]) -> np.ndarray:
+    """The twin's true relative pose where it has one (``info["privileged"]``), else the robot's
+    own tip pose relative to the taught socket pose (``info["tcp_pose"]``), else NaN."""
+    privileged = (info.get("privileged") or {}).get("relative_pose")
+    pose = privileged if privileged is not None else info.get("tcp_pose", np.full(4, np.nan))
+    return np.asarray(pose, np.float32).reshape(-1)[:4]
+
+
 class EpisodeBuffer:
     """The StepRecords of one episode, as arrays."""
 
@@ -70,15 +78,16 @@ class EpisodeBuffer:
         return len(self.records)
 
     def data(self) -> dict[str, np.ndarray]:
-        """The store's per-step keys (STEP_KEYS)."""
+        """The store's per-step keys (STEP_KEYS) and ``actor`` (who chose each step, format >= 3)."""
         r = self.records
-        pose = [np.asarray(x.info.get("tcp_pose", np.full(4, np.nan)), np.float32).reshape(-1)[:4] for x in r]
+        pose = [_pose(x.info) for x in r]
         return {
             "wrench": np.stack([np.asarray(x.obs["wrench"], np.float32) for x in r]),
             "image": np.stack([np.asarray(x.obs["image"], np.uint8) for x in r]),
             "action": np.stack([x.target for x in r]).astype(np.float32),
             "time": np.asarray([float(x.info.get("time", np.nan)) for x in r], np.float64),
             "privileged_pose": np.stack(pose),
+            "actor": np.asarray([schema.ACTORS.index(x.actor) for x in r], np.uint8),
         }
 
     def log(self) -> dict[str, np.ndarray]:
@@ -121,7 +130,7 @@ class RunLog:
         """Append one episode (``result`` None: it ended in an exception, give ``failure``)."""
         if not len(buffer):
             return
-        from connector_bc.data.integrity import episode_checksum
+        from connector_bc.data.integrity import actor_checksum, episode_checksum
 
         root = self._root
         data = buffer.data()
@@ -134,6 +143,7 @@ class RunLog:
             "connector": connector, "setup": setup, "source": "policy", "split": "test", "pose_index": pose_index,
             "start_pose": np.asarray(start_pose, np.float64).reshape(4), "success": bool(result and result.success),
             "steps": len(buffer), "seed": 0, "attempt": 0, "checksum": episode_checksum(data),
+            "actor_checksum": actor_checksum(data["actor"]),
         }  # fmt: skip
         for name, col in schema.EPISODE_FIELDS.items():
             _append(root[f"meta/episodes/{name}"], np.asarray([row[name]], dtype=col.np_dtype()).reshape(1, *col.trailing))

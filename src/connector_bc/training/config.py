@@ -50,6 +50,17 @@ class TrainConfig:
     """The paper's brightness/contrast augmentation of the image history (training split only)."""
     resume: bool = False
     """Continue an interrupted run from OUT/last."""
+    base_run: Path | None = None
+    """Take the policy config (architecture, k, h, lr, epochs ...) from this run's checkpoint instead
+    of --preset; --epochs, --lr and the other overrides still apply (connector-bc improve)."""
+    init: Literal["scratch", "base"] = "scratch"
+    """scratch: random weights; base: start from --base-run's weights and normalisation (fine-tuning)."""
+    learn_from: Literal["all", "operator"] = "all"
+    """Samples from every step, or only from the operator's steps (HG-DAgger; data/dataset.py).
+    Demos are operator steps throughout; this matters for intervention episodes."""
+    operator_weight: float | None = 1.0
+    """With --learn-from all: the sampling weight of the operator's steps in intervention episodes
+    (None: balanced against all other samples; 1: no weighting)."""
     device: str = "auto"
     """auto (CUDA when available) | cpu | cuda."""
     threads: int = 1
@@ -70,6 +81,10 @@ class TrainConfig:
                 raise ValueError(f"--{name.replace('_', '-')} {value}: must be >= {low}")
         if self.lr is not None and not self.lr > 0:
             raise ValueError(f"--lr {self.lr}: must be > 0")
+        if self.operator_weight is not None and not self.operator_weight > 0:
+            raise ValueError(f"--operator-weight {self.operator_weight}: must be > 0 (or None: balanced)")
+        if self.init == "base" and self.base_run is None:
+            raise ValueError("--init base: needs --base-run RUN (the run whose weights to start from)")
         return self
 
     def seed_list(self) -> list[int]:
@@ -86,7 +101,12 @@ class TrainConfig:
     def policy_config(self) -> PolicyConfig:
         from connector_bc.policy.presets import get_preset
 
-        config = get_preset(self.preset)
+        if self.base_run is not None:
+            from connector_bc.policy.checkpoint import read_checkpoint, resolve_checkpoint
+
+            config = read_checkpoint(resolve_checkpoint(self.base_run))[0]
+        else:
+            config = get_preset(self.preset)
         top = {name: getattr(self, name) for name in ("history", "horizon", "epochs", "lr", "batch_size", "image_size")
                if getattr(self, name) is not None}
         config = dataclasses.replace(config, **top)

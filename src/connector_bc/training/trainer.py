@@ -114,6 +114,14 @@ def _epoch_order(n: int, seed: int, epoch: int) -> torch.Tensor:
     return torch.randperm(n, generator=generator)
 
 
+def _weighted_order(weights: np.ndarray, seed: int, epoch: int) -> torch.Tensor:
+    """n draws with replacement, proportional to ``weights``: a function of (seed, epoch), so that a
+    resumed run sees the batches it would have seen."""
+    generator = torch.Generator().manual_seed(seed * 100_003 + epoch)
+    return torch.multinomial(torch.as_tensor(weights, dtype=torch.float64), len(weights), replacement=True,
+                             generator=generator)
+
+
 def _collate(samples: list[dict[str, torch.Tensor]]) -> dict[str, torch.Tensor]:
     return {k: torch.stack([s[k] for s in samples]) for k in samples[0]}
 
@@ -194,13 +202,21 @@ def train_run(cfg: TrainConfig, seed: int, out: Path) -> dict[str, Any]:
     connector, setup = store.attrs.get("connector", "car_door"), store.attrs.get("setup", "car_door")
 
     sampler = SamplerConfig(history=config.history, horizon=config.horizon, episode_end=cfg.episode_end,
-                            max_episodes=cfg.max_demos, augment=AugmentConfig(enabled=cfg.augment), seed=seed)
-    train_set = DemoDataset(store, "train", sampler)
+                            max_episodes=cfg.max_demos, augment=AugmentConfig(enabled=cfg.augment), seed=seed,
+                            learn_from=cfg.learn_from, operator_weight=cfg.operator_weight)
+    base = None
+    if cfg.init == "base":  # fine-tuning: the base run's weights, and its normalisation with them
+        from connector_bc.policy.runtime import load_policy
+
+        base = load_policy(cfg.base_run)
+    train_set = DemoDataset(store, "train", sampler, stats=None if base is None else base.stats)
     val_set = DemoDataset(store, "val", sampler, stats=train_set.stats)
 
     torch.manual_seed(seed)
     np.random.seed(seed)
     policy = BCPolicy(config, train_set.stats).to(device)
+    if base is not None:
+        policy.network.load_state_dict(base.network.state_dict())
     optimizer = torch.optim.Adam(policy.network.parameters(), lr=config.lr)
 
     out.mkdir(parents=True, exist_ok=True)
@@ -228,7 +244,8 @@ def train_run(cfg: TrainConfig, seed: int, out: Path) -> dict[str, Any]:
     try:
         for epoch in range(progress["epoch"], config.epochs):
             train_set.set_epoch(epoch)
-            order = _epoch_order(n, seed, epoch)
+            order = _epoch_order(n, seed, epoch) if train_set.sample_weights is None else \
+                _weighted_order(train_set.sample_weights, seed, epoch)
             start_batch = progress["batch"] if epoch == progress["epoch"] else 0
             policy.train()
             losses: list[float] = progress.get("epoch_losses", []) if start_batch else []
