@@ -28,7 +28,7 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
     "improve": ("connector_bc.improve.commands", "improve", "Correct a policy with the operator's take-overs (HG-DAgger)."),
     "tune-baseline": ("connector_bc.baselines.commands", "tune_baseline", "Tune a rule-based search on validation poses."),
     "study": ("connector_bc.experiments.commands", "study", "Run a study of the paper (or `study report DIR`)."),
-    "robot": ("connector_bc.robot.commands", "robot", "Real UR robot: `robot run` or `robot record`."),
+    "robot": ("connector_bc.robot.commands", "robot", "Real UR robot: `robot run`, `robot record` or `robot improve`."),
 }
 
 

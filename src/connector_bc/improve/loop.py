@@ -140,7 +140,7 @@ def _opt_int(value: str | None) -> int | None:
     return None if value in (None, "None") else int(value)
 
 
-def _copy_store(source: Path, dest: Path) -> None:
+def copy_store(source: Path, dest: Path) -> None:
     """Copy a store atomically (a Ctrl-C mid-copy leaves no half store at ``dest``)."""
     tmp = dest.with_name(dest.name + ".copying")
     if tmp.exists():
@@ -225,7 +225,7 @@ class _Chain:
             raise FileExistsError(f"--data {self.data}: exists and is not this improve run's; choose another --data")
         self.out.mkdir(parents=True, exist_ok=True)
         if not self.data.exists():
-            _copy_store(base_store, self.data)
+            copy_store(base_store, self.data)
         state_path.write_text(json.dumps(saved, indent=2))
         self.store = DemoStore.open(self.data, mode="a")  # upgrades a copy of format < 3
 

@@ -5,6 +5,9 @@
   ``evaluate``'s JSON schema, to ``OUT/result.json``. A safety stop ends the session.
 - ``record``: teleoperated demonstrations with the SpaceMouse into a demo store
   (``robot/record.py``).
+- ``improve``: ``run`` with the SpaceMouse as a gate (improve/gate.py): a deflection takes over,
+  0.5 s of rest hands back; every corrected rollout the operator confirms goes into ``--data`` as
+  an intervention episode with a per-step actor column (HG-DAgger).
 - ``check``: no motion; print the tool-frame wrench and the tip pose relative to the socket at
   5 Hz, for the first-run checklist.
 """
@@ -74,6 +77,36 @@ class RecordArgs:
     """Steps per attempt (30 s): a human needs longer than a policy."""
     resume: bool = False
     camera: CameraConfig = field(default_factory=CameraConfig)
+
+
+@dataclass
+class ImproveArgs:
+    """Roll a policy out on a real UR with the SpaceMouse as a gate (HG-DAgger) and record the
+    corrections: a deflection takes over at once, 0.5 s of rest hands back (docs/real_robot.md)."""
+
+    policy: str
+    """A trained run PATH (or blind, stride, spiral for a dry run)."""
+    data: Path
+    """The store the corrections go to (source intervention, a per-step actor column). Created as a
+    copy of the run's dataset when it does not exist; the run's own store is never written."""
+    robot: Robot
+    out: Path = Path("runs/robot-improve")
+    """Writes OUT/result.json (every rollout, its operator steps and take-overs)."""
+    connector: str = "car_door"
+    setup: str = "car_door"
+    episodes: int = 10
+    """Gated rollouts, from fresh tolerance-region poses (never the store's test poses)."""
+    seed: int = 0
+    round: int = 1
+    """Which round these poses are for (a new round draws new poses)."""
+    camera: CameraConfig = field(default_factory=CameraConfig)
+    no_camera: bool = False
+    deadzone: float = 0.1
+    """A deflection beyond this fraction of full scale, on any axis, takes over."""
+    rest_s: float = 0.5
+    """This long with the puck at rest hands back to the policy, s."""
+    continue_after_stop: bool = False
+    """Go on to the next pose after a safety stop instead of ending."""
 
 
 @dataclass
@@ -244,6 +277,121 @@ def record(argv: list[str], prog: str) -> int:
     return 130 if result.quit else 0
 
 
+def ask_operator(prompt: str) -> str:
+    """The y/n/d/q question after a corrected rollout (tests replace it)."""
+    return input(prompt)
+
+
+def improve(argv: list[str], prog: str) -> int:
+    """``robot improve``: the run loop of ``robot run`` (same watchdog and limits) with a SpaceMouse gate."""
+    args = tyro.cli(ImproveArgs, args=argv, prog=prog)
+    from connector_bc.connectors import load_connector
+    from connector_bc.data.store import DemoStore
+    from connector_bc.demos.teleop import SpaceMouseController, TeleopUnavailable
+    from connector_bc.evaluation.controllers import controller_factory
+    from connector_bc.evaluation.runner import pose_to_dict
+    from connector_bc.improve.gate import SpaceMouseGate, SpaceMouseGateConfig
+    from connector_bc.improve.loop import copy_store, fresh_poses, rollout_seed
+    from connector_bc.robot.record import _failure_label, confirm
+    from connector_bc.robot.runlog import EpisodeBuffer
+
+    if args.episodes < 1:
+        raise ValueError(f"--episodes {args.episodes}: must be >= 1")
+    config = args.robot
+    gate_config = SpaceMouseGateConfig(deadzone=args.deadzone, rest_s=args.rest_s, control_hz=config.control_hz)
+    spec = load_connector(args.connector)
+    factory = controller_factory(args.policy)
+    controller = factory(spec)
+    image_size = getattr(factory, "image_size", None) or args.camera.image_size
+    if not args.data.exists():
+        from connector_bc.evaluation.runs import run_dataset
+
+        if getattr(factory, "image_size", None) is None:
+            raise ValueError(f"--data {args.data}: does not exist, and --policy {args.policy} is not a trained run "
+                             "whose dataset could be copied")
+        base, _ = run_dataset(Path(args.policy))
+        copy_store(Path(base.path), args.data)
+    store = DemoStore.open(args.data, mode="a")
+    if store.image_size != (image_size, image_size):
+        raise ValueError(f"--data {args.data}: images are {store.image_size[0]} px, the policy's {image_size} px")
+    try:
+        teleop = make_teleop()
+    except TeleopUnavailable as exc:
+        print(f"{prog}: {exc}", file=sys.stderr)
+        return 2
+    gate = SpaceMouseGate(teleop, gate_config)
+    poses = fresh_poses(spec, args.seed, args.round, args.episodes, store.start_poses()["test"])
+    loop = config.loop_config(spec)
+    camera = None if args.no_camera else open_camera(
+        dataclasses.replace(args.camera, image_size=image_size, max_age=config.period))
+    try:
+        robot = connect_robot(config, spec, camera, image_size)
+    except BaseException:
+        if camera is not None:
+            camera.close()
+        raise
+    from connector_bc.data.store import EpisodeMeta, FailedAttempt
+
+    episodes: list[dict[str, Any]] = []
+    code = 0
+    try:
+        for i, pose in enumerate(poses):
+            where = f"rollout {i + 1}/{len(poses)} {_fmt_pose(pose)}"
+            buffer = EpisodeBuffer()
+            result = run_episode(robot, controller, pose, on_step=buffer.after_step, max_steps=config.max_steps,
+                                 config=loop, on_record=buffer.add, gate=gate)
+            row = {"index": i, "start_pose": pose_to_dict(pose), "success": result.success, "steps": result.steps,
+                   "operator_steps": result.operator_steps, "interventions": result.interventions,
+                   "failure": result.failure, "stop_reason": result.stop_reason, "stop_detail": result.stop_detail,
+                   "stored": None}
+            print(f"{where}: {'success' if result.success else result.failure}, {result.steps} steps, "
+                  f"{result.operator_steps} by the operator ({len(result.interventions)} take-overs)")
+            if result.stop_reason == "interrupted":
+                episodes.append(row)
+                code = 130
+                break
+            if result.operator_steps > 0 and len(buffer):
+                answer = confirm(ask_operator, result, where)
+                seed = rollout_seed(args.seed, args.round, i)
+                start = tuple(float(v) for v in pose)
+                if answer == "y":
+                    store.add_episode(buffer.data(), EpisodeMeta(
+                        connector=spec.name, setup=args.setup, source="intervention", split="train", pose_index=-1,
+                        start_pose=start, success=True, seed=seed))
+                    row["stored"] = "episode"
+                elif answer == "n":
+                    store.add_failed_attempt(FailedAttempt(split="train", pose_index=-1, start_pose=start,
+                                                           failure=_failure_label(result), steps=len(buffer),
+                                                           seed=seed, source="intervention", attempt=0))
+                    row["stored"] = "failed_attempt"
+                episodes.append(row)
+                if answer == "q":
+                    code = 130
+                    break
+            else:
+                episodes.append(row)
+            if result.stop_reason is not None and not args.continue_after_stop:
+                print(f"stopped: {result.stop_reason} ({result.stop_detail}); the robot is out of force mode")
+                code = 3
+                break
+    except KeyboardInterrupt:
+        print("interrupted; the robot is out of force mode", file=sys.stderr)
+        code = 130
+    finally:
+        robot.close()
+        if isinstance(teleop, SpaceMouseController):
+            teleop.close()
+    args.out.mkdir(parents=True, exist_ok=True)
+    summary = {"policy": args.policy, "connector": spec.name, "setup": args.setup, "data": str(args.data),
+               "seed": args.seed, "round": args.round, "device": "ur", "gate": dataclasses.asdict(gate_config),
+               "operator_steps": sum(e["operator_steps"] for e in episodes),
+               "stored": sum(e["stored"] == "episode" for e in episodes), "episodes": episodes}
+    (args.out / "result.json").write_text(json.dumps(summary, indent=2, default=str))
+    print(f"{summary['stored']} corrected episodes stored in {args.data}; {summary['operator_steps']} operator steps; "
+          f"summary {args.out / 'result.json'}")
+    return code
+
+
 def make_teleop() -> Any:
     from connector_bc.demos.teleop import SpaceMouseController
 
@@ -272,18 +420,19 @@ def check(argv: list[str], prog: str) -> int:
     return 0
 
 
-SUBCOMMANDS = {"run": run, "record": record, "check": check}
+SUBCOMMANDS = {"run": run, "record": record, "improve": improve, "check": check}
 
 
 def robot(argv: list[str], prog: str) -> int:
-    """``connector-bc robot {run,record,check} ...``"""
+    """``connector-bc robot {run,record,improve,check} ...``"""
     if not argv or argv[0] in ("-h", "--help") or argv[0] not in SUBCOMMANDS:
-        usage = (f"usage: {prog} {{run,record,check}} [ARGS...]\n\n"
+        usage = (f"usage: {prog} {{run,record,improve,check}} [ARGS...]\n\n"
                  "  run     roll a policy out on the UR (--policy RUN --robot-ip IP ...)\n"
                  "  record  teleoperated demonstrations with the SpaceMouse\n"
+                 "  improve roll a policy out with the SpaceMouse as a gate; store the corrections\n"
                  "  check   print the tool-frame wrench and the tip pose (no motion)\n")
         known = not argv or argv[0] in ("-h", "--help")
-        print(usage if known else f"{prog}: unknown subcommand {argv[0]!r}; known: run, record, check\n{usage}",
+        print(usage if known else f"{prog}: unknown subcommand {argv[0]!r}; known: run, record, improve, check\n{usage}",
               file=sys.stdout if known else sys.stderr)
         return 0 if known else 2
     return int(SUBCOMMANDS[argv[0]](argv[1:], prog=f"{prog} {argv[0]}") or 0)

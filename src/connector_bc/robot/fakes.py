@@ -1,4 +1,5 @@
-"""Test doubles at the hardware boundary: a fake ur_rtde pair and a fake OpenCV capture.
+"""Test doubles at the hardware boundary: a fake ur_rtde pair, a fake OpenCV capture and a fake
+pyspacemouse (:class:`FakeSpaceMouse`).
 
 :class:`FakeRTDEControl` and :class:`FakeRTDEReceive` have the methods ``URRobot`` uses, with the
 names, parameter order and defaults of ``rtde_control.RTDEControlInterface`` and
@@ -218,3 +219,45 @@ class FakeCapture:
 
     def release(self) -> None:
         self.released = True
+
+
+class FakeSpaceMouseState:
+    """What ``pyspacemouse``'s device ``read()`` returns: six axes in [-1, 1] and the buttons."""
+
+    def __init__(self, x: float = 0.0, y: float = 0.0, z: float = 0.0, roll: float = 0.0, pitch: float = 0.0,
+                 yaw: float = 0.0, buttons: Sequence[int] = (0, 0)) -> None:
+        self.x, self.y, self.z, self.roll, self.pitch, self.yaw = x, y, z, roll, pitch, yaw
+        self.buttons = list(buttons)
+
+
+class FakeSpaceMouse:
+    """The ``pyspacemouse`` module, faked: ``SpaceMouseController(module=FakeSpaceMouse(states))``.
+
+    ``states`` are returned by the device's ``read()`` in turn, then the last one forever; ``reads``
+    counts them. ``connected`` empty: no device (``TeleopUnavailable``)."""
+
+    class AxisConvention:
+        HID_Z_UP = "hid_z_up"
+
+    def __init__(self, states: Sequence[FakeSpaceMouseState] | None = None,
+                 connected: Sequence[str] = ("SpaceMouse Compact",)) -> None:
+        self.states = list(states) if states else [FakeSpaceMouseState()]
+        self.connected = list(connected)
+        self.reads = 0
+        self.closed = False
+        self.opened: dict[str, Any] = {}
+
+    def get_connected_devices(self) -> list[str]:
+        return list(self.connected)
+
+    def open(self, **kwargs: Any) -> FakeSpaceMouse:
+        self.opened = dict(kwargs)
+        return self
+
+    def read(self) -> FakeSpaceMouseState:
+        state = self.states[min(self.reads, len(self.states) - 1)]
+        self.reads += 1
+        return state
+
+    def close(self) -> None:
+        self.closed = True
