@@ -62,16 +62,18 @@ def test_a_flipped_bit_is_found_by_the_deep_check(store_path, key):
 def test_checksums_are_written_with_each_episode_and_a_v1_store_is_upgraded(store_path):
     store = DemoStore.open(store_path)
     sums = store.episodes_table()["checksum"]
-    assert store.format_version == 2 and len(sums) == store.n_episodes and all(len(s) == 64 for s in sums)
+    assert store.format_version == 3 and len(sums) == store.n_episodes and all(len(s) == 64 for s in sums)
     import zarr
 
     root = zarr.open_group(store_path, mode="r+")
-    del root["meta/episodes/checksum"]
+    for name in ("meta/episodes/checksum", "meta/episodes/actor_checksum", "data/actor"):  # as v1 wrote it
+        del root[name]
     root.attrs["format_version"] = 1
     assert validate_store(store_path).ok  # a v1 store stays readable
     upgraded = DemoStore.open(store_path, mode="a")
-    assert upgraded.format_version == 2
+    assert upgraded.format_version == 3  # v1 -> v2 (checksums) -> v3 (actor column)
     np.testing.assert_array_equal(upgraded.episodes_table()["checksum"], sums)
+    assert validate_store(store_path, deep=True).ok
 
 
 def test_format_version_zero_is_refused(store_path):

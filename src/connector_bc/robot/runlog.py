@@ -3,14 +3,16 @@
 :class:`EpisodeBuffer` collects the :class:`~connector_bc.rollout.StepRecord` s of one episode
 (``run_episode(..., on_record=buffer.add)``). :meth:`EpisodeBuffer.data` gives the store's
 ``STEP_KEYS`` with the recorder's alignment (step t: the observation and the target chosen from
-it); in the twin ``privileged_pose`` is the true relative pose; on hardware it holds the robot's own tip pose relative to the taught socket
-pose (``info["tcp_pose"]``), the best estimate there is, NaN where a robot reports none.
+it) and ``actor`` (who chose each step). In the twin ``privileged_pose`` is the true relative pose;
+on hardware it holds the robot's own tip pose relative to the taught socket pose
+(``info["tcp_pose"]``), the best estimate there is, NaN where a robot reports none.
 
 :class:`RunLog` writes a run (``connector-bc robot run``) to a store created by
 ``DemoStore.create``, so ``DemoStore.open(path).episode(i)`` replays it in analysis:
 
 ```
 data/<STEP_KEYS>                 wrench, image, action (= the target sent), time, privileged_pose
+data/actor            (T,) uint8 who acted (format >= 3): policy, or operator under a gate
 log/action_raw        (T, 6)     what the controller returned, before clamping / miss handling
 log/target_wrench     (T, 6)     the commanded wrench, N and N·m (hardware; NaN in the twin)
 log/latency           (T,)       observe -> command, s

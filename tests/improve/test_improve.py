@@ -1,0 +1,57 @@
+"""`connector-bc improve` end to end at the tiny preset: a round, interrupted and resumed."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from connector_bc.cli import main
+from connector_bc.data.store import DemoStore
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    root = tmp_path_factory.mktemp("improve")
+    data = root / "tiny.zarr"
+    assert main(["collect", "--connector", "D", "--demos", "3", "--val", "1", "--test", "2", "--image-size", "32",
+                 "--out", str(data), "--seed", "0"]) == 0
+    run = root / "run"
+    assert main(["train", "--data", str(data), "--out", str(run), "--preset", "tiny", "--trials", "0",
+                 "--no-progress", "--threads", "1"]) == 0
+    return data, run
+
+
+@pytest.mark.slow
+def test_a_tiny_improve_round_resumes_after_ctrl_c(tiny_run, tmp_path, monkeypatch):
+    import connector_bc.improve.loop as loop
+
+    data, run = tiny_run
+    out = tmp_path / "improve"
+    args = ["improve", "--policy", str(run), "--out", str(out), "--rounds", "1", "--episodes", "2", "--trials", "1",
+            "--no-progress"]
+    real = loop._Chain.train
+    monkeypatch.setattr(loop._Chain, "train", lambda self, r: (_ for _ in ()).throw(KeyboardInterrupt))
+    assert main(args) == 130  # Ctrl-C after the rollouts: they are kept
+    lines = (out / "round1" / "rollouts.jsonl").read_text().splitlines()
+    assert len(lines) == 2
+    stored = DemoStore.open(out / "data.zarr").n_episodes
+    monkeypatch.setattr(loop._Chain, "train", real)
+    assert main(args) != 0  # no --resume: refused
+    assert main([*args, "--resume"]) == 0
+    assert (out / "round1" / "rollouts.jsonl").read_text().splitlines() == lines  # not rolled out again
+    store = DemoStore.open(out / "data.zarr")
+    assert store.n_episodes == stored and store.format_version == 3
+    assert DemoStore.open(data).n_episodes == 4  # the run's own store is untouched
+    table = json.loads((out / "improve.json").read_text())
+    assert [r["round"] for r in table["rounds"]] == [0, 1]
+    rows = table["rounds"]
+    logged = [json.loads(line) for line in lines]
+    assert rows[1]["operator_steps"] == sum(r["operator_steps"] for r in logged)
+    assert rows[1]["stored"] == sum(1 for r in logged if r["stored"]) == \
+        int((store.episodes_table()["source"] == "intervention").sum())
+    for name in ("improve.md", "improve.png", "round1/best/model.safetensors", "round1/evaluation.json",
+                 "round0/evaluation.json"):
+        assert (out / name).is_file(), name
+    assert json.loads((out / "round1" / "dataset.json").read_text())["path"] == str((out / "data.zarr").resolve())
+    assert "| 1 |" in (out / "improve.md").read_text()
