@@ -58,6 +58,7 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=600)
     parser.add_argument("--connector", default="car_door")
     parser.add_argument("--setup", default="car_door")
+    parser.add_argument("--repeats", type=int, default=1, help="interleaved repeats; the best rate of each row is kept")
     args = parser.parse_args()
     rows = []
     cases = [("physics only", None, ExpertController), ("physics, blind", None, BlindController),
@@ -66,10 +67,17 @@ def main() -> None:
              ("hardware 96 px", 96, ExpertController, "hardware"),
              ("hw 96 px, 1x", 96, ExpertController, ALIASED),
              ("hardware VGA", 96, ExpertController, VGA)]
-    for label, size, controller, *realism in cases:
-        rate, contact = measure(args.connector, args.setup, size, args.steps, controller, *realism)
+    best: dict[str, tuple[float, float]] = {}
+    for _ in range(args.repeats):  # interleaved, best of N: on a shared box the fastest run is the least disturbed
+        for label, size, controller, *realism in cases:
+            rate, contact = measure(args.connector, args.setup, size, args.steps, controller, *realism)
+            if rate > best.get(label, (0.0, 0.0))[0]:
+                best[label] = (rate, contact)
+    for label, *_ in cases:
+        rate, contact = best[label]
         rows.append((label, rate, rate / 20.0, contact))
-    print(f"connector={args.connector} setup={args.setup} steps={args.steps} (expert or blind episodes, one process)")
+    print(f"connector={args.connector} setup={args.setup} steps={args.steps} repeats={args.repeats} "
+          "(expert or blind episodes, one process; best of the repeats)")
     print(f"{'mode':<16}{'steps/s':>10}{'x real time':>14}{'in contact':>12}{'vs ideal 96 px':>16}")
     base = dict((label, rate) for label, rate, _, _ in rows)["+ 96 px gray"]
     for label, rate, rt, contact in rows:
