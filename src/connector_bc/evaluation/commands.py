@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
+from typing import Annotated, Literal
 
 import tyro
 
@@ -19,10 +19,11 @@ class EvaluateArgs:
     connector: str | None = None
     """A shipped connector name (see `connector-bc connectors`) or a path to a .toml spec. Default:
     car_door; for a trained run, the spec embedded in the run."""
-    execution: str = "receding"
-    """How a trained policy's chunk becomes actions (policy/execution.py): receding (the paper: the
-    first action of every chunk), chunk:N (N actions per plan) or ensemble[:DECAY] (ACT's temporal
-    ensembling)."""
+    execute: Annotated[str, tyro.conf.arg(aliases=("--execution",))] = "first"
+    """How a trained policy's chunk becomes actions (policy/execution.py): first (the paper: the
+    first action of every chunk), n:N (N actions per plan, then re-plan) or ensemble[:m] (ACT's
+    temporal ensembling, weight exp(-m i), m = 0.01 by default). --execution, receding and chunk:N
+    are the older spellings. The result JSON records the mode."""
     realism: str | None = None
     """Realism profile of the twin (sim/realism.py): ideal | hardware, with --realism.FACTOR on|off
     for one factor. Default: a trained run's own profile (the one its dataset was collected under),
@@ -146,7 +147,7 @@ def _evaluate_runs(args: EvaluateArgs, prog: str) -> int:
 
     recorder = _recorder(args)
     result = evaluate_runs(Path(args.policy), args.trials, args.seed, args.video_dir, spec=spec,
-                           execution=ExecutionConfig.parse(args.execution), realism=args.realism,
+                           execution=ExecutionConfig.parse(args.execute), realism=args.realism,
                            other_realism=args.other_realism, wrap=None if recorder is None else recorder.wrap,
                            workers=args.workers, threads=args.threads)
     if recorder is not None:

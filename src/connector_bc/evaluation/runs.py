@@ -86,7 +86,7 @@ def evaluate_run(run: Path, trials: int, seed: int | None = None, video_dir: Pat
     mean_bc = result["mean_steps_success"]
     result["time_ratio_vs_demonstrations"] = None if mean_bc is None else mean_bc / float(np.mean(demo_steps))
     return {"run": str(run), "connector": spec.name, "setup": setup, "poses": pose_source,
-            "execution": "receding" if execution is None else execution.label(), **result}
+            "execution": "first" if execution is None else execution.label(), **result}
 
 
 def aggregate(per_seed: list[dict[str, Any]]) -> dict[str, Any]:

@@ -232,12 +232,25 @@ class BCCell:
     select_by: str = "val-mse"
     latency_steps: int = 200
     """Not part of the key (a measurement budget)."""
+    policy: str = "bc"
+    """The policy kind (train --policy): bc | act | diffusion; left out of the key when bc."""
+    execution: str = "first"
+    """How the chunk is executed (evaluate --execute, canonical spelling): first | n:N | ensemble:m;
+    left out of the key when first, so the paper's cells keep their keys."""
 
     NOT_IN_KEY: ClassVar[tuple[str, ...]] = ("latency_steps",)
+    DEFAULT_OUT_OF_KEY: ClassVar[dict[str, Any]] = {"policy": "bc", "execution": "first"}
+    """Fields left out of the key while they hold these values (the cells made before they existed)."""
 
     def config(self) -> dict[str, Any]:
-        body = {k: v for k, v in asdict(self).items() if k not in self.NOT_IN_KEY}
+        body = {k: v for k, v in asdict(self).items() if k not in self.NOT_IN_KEY
+                and not (k in self.DEFAULT_OUT_OF_KEY and v == self.DEFAULT_OUT_OF_KEY[k])}
         return {"kind": self.kind, "format": CELL_FORMAT, **body, "data": _spec_dict(self.data)}
+
+    def execution_config(self):
+        from connector_bc.policy.execution import ExecutionConfig
+
+        return ExecutionConfig.parse(self.execution)
 
     @property
     def key(self) -> str:
@@ -247,8 +260,11 @@ class BCCell:
         d = self.data
         vision = self.vision + (f"/{self.readout}" if self.readout else "")
         m = f" m={self.max_demos}" if self.max_demos else ""
-        return (f"{vision} {self.sensor} {self.head} k={self.history} h={self.horizon}{m} "
-                f"{d.connector}/{d.setup} {d.grid} {d.image_size}px seed={self.seed}")
+        kind = "" if self.policy == "bc" else f"{self.policy} "
+        execute = "" if self.execution == "first" else f" --execute {self.execution}"
+        return (f"{kind}{vision} {self.sensor} {self.head if self.policy == 'bc' else ''} k={self.history} "
+                f"h={self.horizon}{m}{execute} {d.connector}/{d.setup} {d.grid} {d.image_size}px "
+                f"seed={self.seed}").replace("  ", " ")
 
     def group(self) -> dict[str, Any]:
         """The config without the seed: the cells that form one row of a table."""
@@ -256,8 +272,8 @@ class BCCell:
 
     def train_config(self, data: Path, out: Path, ctx: CellContext) -> CellTrainConfig:
         return CellTrainConfig(
-            data=data, out=out, preset=self.preset, vision=self.vision, sensor=self.sensor, head=self.head,
-            history=self.history, horizon=self.horizon, epochs=self.epochs, max_demos=self.max_demos,
+            data=data, out=out, preset=self.preset, vision=self.vision, sensor=self.sensor,
+            head=self.head if self.policy == "bc" else None, policy=self.policy, history=self.history, horizon=self.horizon, epochs=self.epochs, max_demos=self.max_demos,
             select_by=self.select_by, seed=self.seed, trials=0, progress=False, threads=ctx.threads,
             resume=True, device=ctx.device, readout=self.readout, pretrained=self.pretrained,
             image_size=self.data.image_size)  # fmt: skip
@@ -266,6 +282,7 @@ class BCCell:
         import torch
 
         from connector_bc.evaluation.runs import evaluate_run
+        from connector_bc.policy.execution import with_execution
         from connector_bc.policy.model import count_parameters
         from connector_bc.policy.runtime import load_policy
         from connector_bc.training.trainer import pick_device, train_run
@@ -280,12 +297,15 @@ class BCCell:
             summary = train_run(self.train_config(store, run_dir, ctx), self.seed, run_dir)
             train_s = time.perf_counter() - tick
             tick = time.perf_counter()
-            evaluation = evaluate_run(run_dir, self.trials, progress=False)
+            execution = self.execution_config()
+            evaluation = evaluate_run(run_dir, self.trials, progress=False, execution=execution)
             eval_s = time.perf_counter() - tick
             device = pick_device(ctx.device)
             policy = load_policy(run_dir, device)
             tick = time.perf_counter()
-            latency = inference_latency(policy, self.latency_steps)
+            # the controller as the rollout runs it: with n:N most steps only pop the queue
+            latency = inference_latency(with_execution(policy, execution), self.latency_steps,
+                                        image_size=policy.config.image_size)
             latency_s = time.perf_counter() - tick
         epochs = summary["epochs"]
         return {

@@ -1,6 +1,7 @@
 """Policy checkpoints: a directory with ``config.json`` and ``model.safetensors``.
 
-``config.json`` holds ``format_version``, the full :class:`PolicyConfig`, the normalisation
+``config.json`` holds ``format_version``, the full :class:`PolicyConfig` (its ``kind`` picks the
+network class: bc, act or diffusion; a bc config has no ``kind`` key), the normalisation
 statistics and the SHA-256 of the weights file. ``model.safetensors`` holds the network's state
 dict, buffers included (the ROCKET kernels). Loading never unpickles. It refuses, with a
 :class:`CheckpointError` that names the problem:
@@ -21,7 +22,7 @@ from pathlib import Path
 
 import torch
 
-from connector_bc.policy.model import PolicyConfig, PolicyNetwork
+from connector_bc.policy.model import PolicyConfig, PolicyNetwork, build_network
 
 FORMAT_VERSION = 1
 CONFIG_FILE = "config.json"
@@ -66,13 +67,15 @@ def _from_dict(cls: type, data: object, where: str):
     hints = typing.get_type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls)}
     unknown = sorted(set(data) - set(fields))
-    missing = sorted(set(fields) - set(data))
+    missing = sorted(set(fields) - set(data) - set(getattr(cls, "OPTIONAL_KEYS", ())))
     if unknown:
         raise CheckpointError(f"config key '{where}{unknown[0]}' is unknown to this code; known: {', '.join(fields)}")
     if missing:
         raise CheckpointError(f"config key '{where}{missing[0]}' is missing from the checkpoint")
     kwargs = {}
     for name in fields:
+        if name not in data:  # an optional key (PolicyConfig.OPTIONAL_KEYS): the field's default
+            continue
         hint, value = hints[name], data[name]
         if dataclasses.is_dataclass(hint):
             kwargs[name] = _from_dict(hint, value, f"{where}{name}.")
@@ -137,11 +140,11 @@ def check_state_dict(network: PolicyNetwork, tensors: dict[str, torch.Tensor]) -
             raise CheckpointError(f"tensor {key!r}: expected dtype {want.dtype}, found {got.dtype}")
 
 
-def load_network(directory: str | Path) -> tuple[PolicyConfig, dict, PolicyNetwork]:
+def load_network(directory: str | Path) -> tuple[PolicyConfig, dict, torch.nn.Module]:
     """Rebuild the network from the checkpoint alone (no pretrained download) and load its weights."""
     config, stats, tensors = read_checkpoint(directory)
     build_cfg = dataclasses.replace(config, vision=dataclasses.replace(config.vision, pretrained=None))
-    network = PolicyNetwork(build_cfg)
+    network = build_network(build_cfg)
     network.config = config
     check_state_dict(network, tensors)
     network.load_state_dict(tensors, strict=True)

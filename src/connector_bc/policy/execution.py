@@ -6,11 +6,14 @@ current step (``ensemble``, temporal ensembling), and Diffusion Policy executes 
 a chunk open-loop (``chunk``). Every mode observes every step, so the k-step history stays the
 one the network was trained on.
 
-| mode | per step | parameter |
-|---|---|---|
-| ``receding`` | plan, execute chunk[0] | - |
-| ``chunk`` | plan every ``steps`` steps, execute the chunk's next action in between | ``steps`` (1..h) |
-| ``ensemble`` | plan, execute the weighted mean of every chunk's prediction for this step | ``decay``: weight exp(-decay * i), i = 0 for the oldest prediction (ACT's m = 0.01) |
+| ``--execute`` | old spelling | mode | per step | parameter |
+|---|---|---|---|---|
+| ``first`` | ``receding`` | ``receding`` | plan, execute chunk[0] (the paper) | - |
+| ``n:N`` | ``chunk:N`` | ``chunk`` | plan every N steps, execute the chunk's next action in between | ``steps`` = N (1..h) |
+| ``ensemble[:m]`` | same | ``ensemble`` | plan, execute the weighted mean of every chunk's prediction for this step | ``decay`` = m: weight exp(-m * i), i = 0 for the oldest prediction (ACT's m = 0.01, the default) |
+
+The issue's spellings (``first``, ``n:N``, ``ensemble:m``) are the canonical ones: :meth:`ExecutionConfig.label`
+writes them into result JSON; the old ones (``receding``, ``chunk:N``) are parsed as aliases.
 """
 
 from __future__ import annotations
@@ -24,6 +27,8 @@ import numpy as np
 from connector_bc.policy.runtime import clip_finite
 
 EXECUTION_MODES = ("receding", "chunk", "ensemble")
+SPELLINGS = {"first": "receding", "receding": "receding", "n": "chunk", "chunk": "chunk", "ensemble": "ensemble"}
+"""What ``--execute`` accepts before the colon -> the mode."""
 
 
 @dataclass(frozen=True)
@@ -44,21 +49,27 @@ class ExecutionConfig:
 
     @classmethod
     def parse(cls, text: str) -> ExecutionConfig:
-        """``receding``, ``chunk:N`` or ``ensemble[:DECAY]`` (the ``--execution`` flag)."""
-        mode, _, arg = text.partition(":")
+        """``first``, ``n:N`` or ``ensemble[:m]`` (the ``--execute`` flag); ``receding`` and
+        ``chunk:N`` are aliases of the first two."""
+        spelled, _, arg = text.strip().partition(":")
+        if spelled not in SPELLINGS:
+            raise ValueError(f"--execute {text!r}: unknown mode {spelled!r}; known: first, n:N, ensemble[:m] "
+                             "(aliases receding, chunk:N)")
+        mode = SPELLINGS[spelled]
         try:
             if mode == "chunk":
                 return cls(mode, steps=int(arg or 1))
             if mode == "ensemble":
                 return cls(mode, decay=float(arg) if arg else cls.decay)
         except ValueError as err:
-            raise ValueError(f"--execution {text!r}: {err}") from None
+            raise ValueError(f"--execute {text!r}: {err}") from None
         if arg:
-            raise ValueError(f"--execution {text!r}: {mode} takes no argument")
+            raise ValueError(f"--execute {text!r}: {spelled} takes no argument")
         return cls(mode)
 
     def label(self) -> str:
-        return {"receding": "receding", "chunk": f"chunk:{self.steps}", "ensemble": f"ensemble:{self.decay:g}"}[self.mode]
+        """The canonical ``--execute`` spelling: first | n:N | ensemble:m (parse(label()) == self)."""
+        return {"receding": "first", "chunk": f"n:{self.steps}", "ensemble": f"ensemble:{self.decay:g}"}[self.mode]
 
 
 class ChunkExecutor:
@@ -67,7 +78,7 @@ class ChunkExecutor:
     def __init__(self, policy, config: ExecutionConfig) -> None:
         horizon = policy.config.horizon
         if config.mode == "chunk" and config.steps > horizon:
-            raise ValueError(f"--execution chunk:{config.steps}: more steps than the policy's horizon h = {horizon}")
+            raise ValueError(f"--execute n:{config.steps}: more steps than the policy's horizon h = {horizon}")
         self.policy = policy
         self.config = config
         self._queue: deque[np.ndarray] = deque()
@@ -104,4 +115,4 @@ def with_execution(policy, config: ExecutionConfig | None):
     return ChunkExecutor(policy, config)
 
 
-__all__ = ["EXECUTION_MODES", "ChunkExecutor", "ExecutionConfig", "with_execution"]
+__all__ = ["SPELLINGS", "EXECUTION_MODES", "ChunkExecutor", "ExecutionConfig", "with_execution"]

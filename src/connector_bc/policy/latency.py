@@ -9,9 +9,11 @@ from typing import Any
 import numpy as np
 
 
-def inference_latency(policy: Any, steps: int, warmup: int = 20, seed: int = 0) -> dict[str, Any]:
-    """``select_action`` latency in ms over ``steps`` random observations after ``warmup`` steps."""
-    size = policy.config.image_size
+def inference_latency(policy: Any, steps: int, warmup: int = 20, seed: int = 0,
+                      image_size: int | None = None) -> dict[str, Any]:
+    """``select_action`` latency in ms over ``steps`` random observations after ``warmup`` steps.
+    ``policy``: a BCPolicy or any controller around one (policy/execution.py; pass ``image_size``)."""
+    size = image_size or policy.config.image_size
     rng = np.random.default_rng(seed)
     observations = [{"image": rng.integers(0, 256, (size, size), dtype=np.uint8),
                      "wrench": rng.normal(size=6).astype(np.float32)} for _ in range(16)]

@@ -6,6 +6,22 @@ the h-step chunk. Inputs are z-normalised (see :mod:`connector_bc.policy.runtime
 history axis is the oldest step, index k - 1 the current one.
 
 :class:`PolicyConfig` defaults are the ``cpu`` preset (see :mod:`connector_bc.policy.presets`).
+
+Policy kinds (``PolicyConfig.kind``, ``train --policy``), one network class each in
+:data:`POLICY_NETWORKS`, all with the same contract: ``forward(images, wrench) -> (B, h, 6)`` (the
+inference chunk), ``training_loss(images, wrench, target, action_mask) -> (loss, metrics)``,
+``validation_loss(...)`` (the MSE of the inference chunk: comparable across kinds) and
+``reset_sampling()`` (called at every episode start).
+
+| kind        | network                                        | module                              |
+|-------------|------------------------------------------------|-------------------------------------|
+| `bc`        | the paper's: backbones -> concat -> action head | here                                |
+| `act`       | ACT's CVAE + transformer encoder-decoder        | :mod:`connector_bc.policy.act`       |
+| `diffusion` | Diffusion Policy's FiLM 1D conv U-Net           | :mod:`connector_bc.policy.diffusion` |
+
+A ``bc`` config's dict (config.json) has no ``kind``, ``act`` or ``diffusion`` key, so checkpoints
+of the paper's network are unchanged; ``act`` and ``diffusion`` configs carry their own section and
+no ``head``.
 """
 
 from __future__ import annotations
@@ -14,16 +30,22 @@ import contextlib
 import dataclasses
 from collections.abc import Iterator
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import torch
 from torch import nn
 
+from connector_bc.policy.act import ACTConfig, ACTNetwork
+from connector_bc.policy.diffusion import DiffusionConfig, DiffusionNetwork
 from connector_bc.policy.heads import HeadConfig, build_action_head
+from connector_bc.policy.losses import ACTION_NAMES, masked_mse
 from connector_bc.policy.sensor import SensorConfig, build_sensor_backbone
 from connector_bc.policy.vision import VisionConfig, build_vision_backbone
 
 ACTION_DIM = 6
 WRENCH_DIM = 6
+POLICY_KINDS: tuple[str, ...] = ("bc", "act", "diffusion")
+"""The keys of :data:`POLICY_NETWORKS` (defined below the classes)."""
 
 
 @dataclass
@@ -44,8 +66,19 @@ class PolicyConfig:
     """Adam learning rate."""
     batch_size: int = 8
     epochs: int = 10
+    kind: str = "bc"
+    """bc (the paper's network) | act | diffusion."""
+    act: ACTConfig = field(default_factory=ACTConfig)
+    """kind act only: the ACT network (policy/act.py)."""
+    diffusion: DiffusionConfig = field(default_factory=DiffusionConfig)
+    """kind diffusion only: the Diffusion Policy network (policy/diffusion.py)."""
+
+    OPTIONAL_KEYS: ClassVar[tuple[str, ...]] = ("kind", "head", "act", "diffusion")
+    """Keys :meth:`to_dict` leaves out where the kind does not use them (a checkpoint may lack them)."""
 
     def __post_init__(self) -> None:
+        if self.kind not in POLICY_KINDS:
+            raise ValueError(f"PolicyConfig.kind = {self.kind!r}: known: {', '.join(POLICY_KINDS)}")
         if self.history < 1 or self.horizon < 1:
             raise ValueError(f"history and horizon must be >= 1, got k={self.history}, h={self.horizon}")
         if self.image_size < 16:
@@ -54,11 +87,22 @@ class PolicyConfig:
             raise ValueError("lr must be > 0, batch_size and epochs >= 1")
 
     def to_dict(self) -> dict:
-        return dataclasses.asdict(self)
+        """As config.json stores it: a ``bc`` config exactly as before policy kinds existed."""
+        d = dataclasses.asdict(self)
+        if self.kind == "bc":
+            del d["kind"]
+        else:
+            del d["head"]
+        for section in ("act", "diffusion"):
+            if self.kind != section:
+                del d[section]
+        return d
 
 
 class PolicyNetwork(nn.Module):
     """Vision backbone + sensor backbone -> concat -> action head."""
+
+    PARTS: ClassVar[tuple[str, ...]] = ("vision", "sensor", "head")
 
     def __init__(self, config: PolicyConfig) -> None:
         super().__init__()
@@ -72,6 +116,17 @@ class PolicyNetwork(nn.Module):
         # images: (B, k, H, W), wrench: (B, k, 6), both z-normalised
         x = torch.cat([self.vision(images), self.sensor(wrench)], dim=1)  # (B, F)
         return self.head(x)  # (B, h, 6)
+
+    def training_loss(self, images: torch.Tensor, wrench: torch.Tensor, target: torch.Tensor,
+                      action_mask: torch.Tensor | None) -> tuple[torch.Tensor, dict[str, float]]:
+        """MSE over the horizon (paper eq. 4), masked targets left out."""
+        return masked_mse(self(images, wrench), target, action_mask)  # pred: (B, h, 6)
+
+    def validation_loss(self, images, wrench, target, action_mask) -> tuple[torch.Tensor, dict[str, float]]:
+        return self.training_loss(images, wrench, target, action_mask)
+
+    def reset_sampling(self) -> None:
+        """Deterministic network: nothing to reset."""
 
     def feature_sizes(self) -> dict[str, int]:
         return {
@@ -87,6 +142,23 @@ class PolicyNetwork(nn.Module):
             torch.zeros(batch, c.history, c.image_size, c.image_size, device=device),
             torch.zeros(batch, c.history, WRENCH_DIM, device=device),
         )
+
+
+POLICY_NETWORKS: dict[str, type[nn.Module]] = {"bc": PolicyNetwork, "act": ACTNetwork, "diffusion": DiffusionNetwork}
+"""kind -> network class(config: PolicyConfig); its keys are :data:`POLICY_KINDS`."""
+
+
+def network_class(kind: str) -> type[nn.Module]:
+    """The network class of a policy kind; an unknown one lists the known ones."""
+    try:
+        return POLICY_NETWORKS[kind]
+    except KeyError:
+        raise ValueError(f"unknown policy kind {kind!r}; known: {', '.join(POLICY_NETWORKS)}") from None
+
+
+def build_network(config: PolicyConfig) -> nn.Module:
+    """The network of ``config.kind``, freshly initialised (``bc``: exactly ``PolicyNetwork(config)``)."""
+    return network_class(config.kind)(config)
 
 
 def count_parameters(module: nn.Module, trainable_only: bool = False) -> int:
@@ -116,7 +188,7 @@ def build_meta_network(config: PolicyConfig) -> PolicyNetwork:
     """The network with parameters and buffers on the meta device (no pretrained weights)."""
     cfg = dataclasses.replace(config, vision=dataclasses.replace(config.vision, pretrained=None))
     with meta_parameters():
-        net = PolicyNetwork(cfg)
+        net = build_network(cfg)
     return net.to("meta")
 
 
@@ -136,6 +208,11 @@ def flops_per_step(network: PolicyNetwork) -> int:
 
 __all__ = [
     "ACTION_DIM",
+    "ACTION_NAMES",
+    "POLICY_KINDS",
+    "build_network",
+    "POLICY_NETWORKS",
+    "network_class",
     "WRENCH_DIM",
     "PolicyConfig",
     "PolicyNetwork",

@@ -26,14 +26,14 @@ import torch
 from torch import nn
 
 from connector_bc.data.normalization import NormStats
-from connector_bc.policy.model import ACTION_DIM, WRENCH_DIM, PolicyConfig, PolicyNetwork
+from connector_bc.policy.losses import ACTION_NAMES
+from connector_bc.policy.model import ACTION_DIM, WRENCH_DIM, PolicyConfig, PolicyNetwork, build_network
 
 OBS_IMAGES = "observation.images"  # (B, k, H, W) float32, z-normalised
 OBS_WRENCH = "observation.wrench"  # (B, k, 6) float32, z-normalised
 OBS_MASK = "observation.mask"  # (B, k) bool, True where the step is real
 ACTION = "action"  # (B, h, 6) float32 in [-1, 1]
 ACTION_MASK = "action.mask"  # (B, h) bool, True where the target is real
-ACTION_NAMES = ("fx", "fy", "fz", "tx", "ty", "tz")
 
 
 def as_norm_stats(stats: object) -> NormStats:
@@ -46,14 +46,15 @@ def as_norm_stats(stats: object) -> NormStats:
 
 
 class BCPolicy(nn.Module):
-    """Config + normalisation statistics + :class:`PolicyNetwork`, with the history buffer."""
+    """Config + normalisation statistics + the network of ``config.kind`` (bc: :class:`PolicyNetwork`;
+    act, diffusion: policy/act.py, policy/diffusion.py), with the history buffer."""
 
-    def __init__(self, config: PolicyConfig, stats: object | None = None, network: PolicyNetwork | None = None) -> None:
+    def __init__(self, config: PolicyConfig, stats: object | None = None, network: nn.Module | None = None) -> None:
         """``stats``: a NormStats or its dict; None = identity wrench stats, image 127.5 / 127.5."""
         super().__init__()
         self.config = config
         self.stats = NormStats() if stats is None else as_norm_stats(stats)
-        self.network = network if network is not None else PolicyNetwork(config)
+        self.network = network if network is not None else build_network(config)
         self.register_buffer("wrench_mean", torch.as_tensor(self.stats.wrench_mean, dtype=torch.float32), persistent=False)
         self.register_buffer("wrench_std", torch.as_tensor(self.stats.wrench_std, dtype=torch.float32), persistent=False)
         self._images: torch.Tensor | None = None  # (k, H, W) normalised history, oldest first
@@ -83,6 +84,7 @@ class BCPolicy(nn.Module):
         c = self.config
         self._images = torch.zeros(c.history, c.image_size, c.image_size, device=self.device)
         self._wrench = torch.zeros(c.history, WRENCH_DIM, device=self.device)
+        self.network.reset_sampling()
 
     def _check_obs(self, image: np.ndarray, wrench: np.ndarray, lead: tuple[int, ...]) -> None:
         s = self.config.image_size
@@ -130,26 +132,27 @@ class BCPolicy(nn.Module):
 
     # ------------------------------------------------------------------ training
 
-    def forward(self, batch: dict[str, torch.Tensor]) -> tuple[torch.Tensor, dict[str, float]]:
-        """MSE over the horizon on a normalised batch; returns (loss, metrics)."""
-        images, wrench, target = batch[OBS_IMAGES], batch[OBS_WRENCH], batch[ACTION]
+    def _inputs(self, batch: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
+        images, wrench = batch[OBS_IMAGES], batch[OBS_WRENCH]
         if images.dtype == torch.uint8:  # raw pixels are accepted too (ARCHITECTURE: uint8 or normalised)
             images = self.normalize_images(images)
         if OBS_MASK in batch:  # missing history steps -> 0 in the normalised space
             keep = batch[OBS_MASK].to(images.dtype)  # (B, k)
             images = images * keep[:, :, None, None]
             wrench = wrench * keep[:, :, None]
-        pred = self.network(images, wrench)  # (B, h, 6)
-        err = (pred - target) ** 2  # (B, h, 6)
-        if ACTION_MASK in batch:
-            weight = batch[ACTION_MASK].to(err.dtype)[:, :, None].expand_as(err)  # (B, h, 6)
-        else:
-            weight = torch.ones_like(err)
-        per_dim = (err * weight).sum((0, 1)) / weight.sum((0, 1)).clamp_min(1.0)  # (6,)
-        loss = per_dim.mean()
-        metrics = {"mse": float(loss.detach())}
-        metrics.update({f"mse/{n}": float(v) for n, v in zip(ACTION_NAMES, per_dim.detach())})
-        return loss, metrics
+        return images, wrench
+
+    def forward(self, batch: dict[str, torch.Tensor]) -> tuple[torch.Tensor, dict[str, float]]:
+        """The kind's training loss on a normalised batch (bc: the MSE over the horizon); returns
+        (loss, metrics)."""
+        images, wrench = self._inputs(batch)
+        return self.network.training_loss(images, wrench, batch[ACTION], batch.get(ACTION_MASK))
+
+    def validation_loss(self, batch: dict[str, torch.Tensor]) -> tuple[torch.Tensor, dict[str, float]]:
+        """The MSE of the chunk the rollout would execute (bc: the training loss itself; act: z = 0;
+        diffusion: DDIM from a fixed seed), for checkpoint selection."""
+        images, wrench = self._inputs(batch)
+        return self.network.validation_loss(images, wrench, batch[ACTION], batch.get(ACTION_MASK))
 
     # ------------------------------------------------------------------ persistence
 

@@ -20,6 +20,15 @@ class TrainConfig:
     """The run folder (with --seeds: one sub-folder per seed)."""
     preset: str = "cpu"
     """cpu | paper | tiny (see `connector_bc.policy.presets`)."""
+    policy: Literal["bc", "act", "diffusion"] = "bc"
+    """The policy kind: bc (the paper's network) | act (ACT, policy/act.py) | diffusion (Diffusion
+    Policy, policy/diffusion.py). act and diffusion take the preset's backbones, k, image size and
+    epochs, and their own h, lr and network sizes (policy/presets.py); --horizon etc. override them."""
+    inference_steps: int | None = None
+    """--policy diffusion only: DDIM steps at inference (default: the preset's, 10 on cpu)."""
+    act_image_encoder: Literal["stacked", "per_frame"] | None = None
+    """--policy act only: stacked (the k frames as channels of the vision backbone, default) or
+    per_frame (ACT's: the small_cnn conv stack per frame, one token per feature-map cell)."""
     vision: str | None = None
     """Override the vision backbone (a torchvision name or small_cnn)."""
     sensor: str | None = None
@@ -63,13 +72,18 @@ class TrainConfig:
         """Refuse every bad value, naming its flag (a silent skip or clamp hides it). Called after
         parsing, not in ``__post_init__``: tyro would wrap the message in a multi-line box."""
         at_least = {"epochs": 1, "batch_size": 1, "history": 1, "horizon": 1, "max_demos": 1, "threads": 1,
-                    "trials": 0, "image_size": 16}
+                    "trials": 0, "image_size": 16, "inference_steps": 1}
         for name, low in at_least.items():
             value = getattr(self, name)
             if value is not None and value < low:
                 raise ValueError(f"--{name.replace('_', '-')} {value}: must be >= {low}")
         if self.lr is not None and not self.lr > 0:
             raise ValueError(f"--lr {self.lr}: must be > 0")
+        only = {"inference_steps": "diffusion", "act_image_encoder": "act", "head": "bc"}
+        for name, kind in only.items():
+            if getattr(self, name) is not None and self.policy != kind:
+                raise ValueError(f"--{name.replace('_', '-')} {getattr(self, name)}: only for --policy {kind}, "
+                                 f"not --policy {self.policy}")
         return self
 
     def seed_list(self) -> list[int]:
@@ -86,7 +100,7 @@ class TrainConfig:
     def policy_config(self) -> PolicyConfig:
         from connector_bc.policy.presets import get_preset
 
-        config = get_preset(self.preset)
+        config = get_preset(self.preset, kind=self.policy)
         top = {name: getattr(self, name) for name in ("history", "horizon", "epochs", "lr", "batch_size", "image_size")
                if getattr(self, name) is not None}
         config = dataclasses.replace(config, **top)
@@ -94,4 +108,10 @@ class TrainConfig:
             name = getattr(self, part)
             if name is not None:
                 config = dataclasses.replace(config, **{part: dataclasses.replace(getattr(config, part), name=name)})
+        if self.inference_steps is not None:
+            config = dataclasses.replace(config, diffusion=dataclasses.replace(config.diffusion,
+                                                                               inference_steps=self.inference_steps))
+        if self.act_image_encoder is not None:
+            config = dataclasses.replace(config, act=dataclasses.replace(config.act,
+                                                                         image_encoder=self.act_image_encoder))
         return config

@@ -125,7 +125,7 @@ def validation_mse(policy, dataset, device: torch.device, batch_size: int = 64) 
     for start in range(0, len(dataset), batch_size):
         batch = _collate([dataset[i] for i in range(start, min(start + batch_size, len(dataset)))])
         batch = {k: v.to(device) for k, v in batch.items()}
-        loss, _ = policy(batch)
+        loss, _ = policy.validation_loss(batch)  # bc: the training MSE; act / diffusion: the executed chunk's
         n = int(batch["action.mask"].sum()) if "action.mask" in batch else len(batch["action"])
         total += float(loss) * n
         weight += n
