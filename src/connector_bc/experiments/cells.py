@@ -224,7 +224,7 @@ class BCCell:
     readout: str | None
     pretrained: str | None
     sensor: str
-    head: str
+    head: str | None  # None for policy kinds without an action head (act, diffusion)
     history: int
     horizon: int
     epochs: int

@@ -612,6 +612,79 @@ def report_calibration(manifest, results, paper, out: Path) -> StudyReport:
     return _xy_report(manifest, results, paper, out, "curve", manifest.get("title", "calibration"))
 
 
+def _latency_summary(results: Sequence[Mapping[str, Any]]) -> dict[str, float | None]:
+    """Inference ms over seeds: the median of the per-seed medians, the worst p99 and the worst step."""
+    lat = [r["latency_ms"] for r in results if r.get("latency_ms")]
+    if not lat:
+        return {"inf_median_ms": None, "inf_p99_ms": None, "inf_worst_ms": None}
+    return {"inf_median_ms": float(np.median([x["median"] for x in lat])),
+            "inf_p99_ms": max(x["p99"] for x in lat), "inf_worst_ms": max(x["max"] for x in lat)}
+
+
+def report_policies(manifest, results, paper, out: Path) -> StudyReport:
+    """Issue 18: the paper's network against ACT and Diffusion Policy, one row per (connector,
+    policy, m), and the demos curves of the best two."""
+    from connector_bc.experiments.studies import POLICY_ROWS
+
+    expected = _expected_seeds(manifest)
+    groups = group_results(manifest["entries"], results, ("connector", "row", "x"))
+    order = [r for r, _, _ in POLICY_ROWS]
+    connectors = list(dict.fromkeys(e["role"]["connector"] for e in manifest["entries"]))
+    full = {c: max((x for (cc, _, x) in groups if cc == c), default=None) for c in connectors}
+    rows = []
+    for (connector, row, x), rs in sorted(groups.items(), key=lambda kv: (
+            connectors.index(kv[0][0]), kv[0][2] != full[kv[0][0]], order.index(kv[0][1]), -kv[0][2])):
+        s = summarize(rs)
+        ratio = None
+        if s.get("mean_steps_bc") is not None and s.get("mean_steps_demos"):
+            ratio = s["mean_steps_bc"] / s["mean_steps_demos"]
+        rows.append({"connector": connector, "policy": row, "m": x, "seeds": _seeds(s, expected),
+                     **{k: s.get(k) for k in ("mu_sr", "sigma_sr", "n_params", "seconds_per_epoch")},
+                     "t_ratio": ratio, **_latency_summary(rs)})
+    table = Table([
+        Column("connector", "Connector"), Column("policy", "Policy (execution)"), Column("m", "m"),
+        Column("mu_sr", "μ_SR", _num(1)), Column("sigma_sr", "σ_SR", _num(2)), Column("t_ratio", "t_bc / t_demo", _num(2)),
+        Column("n_params", "parameters", _int), Column("seconds_per_epoch", "train s / epoch", _num(1)),
+        Column("inf_median_ms", "inference median (ms)", _num(2)), Column("inf_p99_ms", "p99 (ms)", _num(2)),
+        Column("inf_worst_ms", "worst (ms)", _num(2)), Column("seeds", "seeds"),
+    ], rows)  # fmt: skip
+    curves: dict[tuple[str, str], list[tuple[int, dict]]] = {}
+    for (connector, row, x), rs in groups.items():
+        if any(e["role"].get("curve") == "demos" and e["role"]["row"] == row and e["role"]["connector"] == connector
+               for e in manifest["entries"]) and rs:
+            curves.setdefault((connector, row), []).append((x, summarize(rs)))
+    figure = None
+    if curves:
+        def draw(ax) -> None:
+            styles = ["-", "--", ":", "-."]
+            colors = {c: col for c, col in zip(connectors, (BLUE, GREEN, "tab:orange", "tab:red"))}
+            for i, ((connector, row), pts) in enumerate(sorted(curves.items())):
+                pts.sort()
+                ax.errorbar([m for m, _ in pts], [s["mu_sr"] for _, s in pts], yerr=[s["sigma_sr"] for _, s in pts],
+                            color=colors.get(connector, "gray"), linestyle=styles[order.index(row) % 4], marker="o",
+                            markersize=4, capsize=2, label=f"{row}, {connector}")
+            ax.set_ylim(0, 105)
+            ax.set_xlabel("Number of demonstrations $m$")
+            ax.set_ylabel(r"$\mu_{\mathrm{SR}}$ (%)")
+            ax.legend(fontsize=7, framealpha=0.8)
+
+        figure = _figure(out / "policies", draw, (6.4, 3.6))
+    best = manifest.get("derived", {}).get("best_two")
+    realism = manifest.get("derived", {}).get("realism") or manifest["scale"].get("realism")
+    notes = [f"Realism profile of every cell: {realism} (the study's default is hardware; issue 18).",
+             "Execution (evaluate --execute): first = the paper's receding horizon, ensemble = ACT's temporal "
+             "ensembling with m = 0.01, n:8 = eight actions of each chunk, then re-plan.",
+             "t_bc / t_demo: mean steps of successful trials over the mean steps of the training demonstrations.",
+             "Inference: batch-1 select_action of the controller as executed (history, normalisation, network, "
+             "execution mode), on one CPU thread of the cell's worker, under its load; median of the per-seed "
+             "medians, the worst p99 and the worst step over seeds. With n:8 most steps only pop the queue, so the "
+             "median is small and the worst step is one DDIM plan.",
+             "Training time per epoch: the mean over epochs and seeds, on the cell's worker."]
+    notes.append(f"Demos curve for the best two rows at m = 108: {', '.join(best)}." if best else
+                 "Demos curve: planned once every 108-demo row is done (the best two by μ_SR over both connectors).")
+    return StudyReport("policies", manifest["title"], manifest, table, figure, notes, [])
+
+
 RENDERERS: dict[str, Callable[..., StudyReport]] = {
     "realism": report_realism,
     "calibration": report_calibration,
@@ -622,6 +695,7 @@ RENDERERS: dict[str, Callable[..., StudyReport]] = {
     "demos": report_demos,
     "connectors": report_connectors,
     "mse-vs-success": report_mse_vs_success,
+    "policies": report_policies,
 }
 
 
@@ -632,7 +706,8 @@ def load_manifests(out: Path) -> dict[str, dict[str, Any]]:
     import json
 
     found = {p.stem: json.loads(p.read_text()) for p in (Path(out) / "studies").glob("*.json")}
-    return {n: found[n] for n in PAPER_ORDER if n in found}
+    order = [*PAPER_ORDER, *(n for n in RENDERERS if n not in PAPER_ORDER)]  # the paper's, then the rest
+    return {n: found[n] for n in order if n in found}
 
 
 def _markdown(rep: StudyReport, paper: Mapping[str, Any]) -> str:

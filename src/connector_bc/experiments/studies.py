@@ -15,6 +15,7 @@ writes a manifest per study (``OUT/studies/<name>.json``) that the report reads.
 | demos            | Fig. 4    | m in {10,25,50,75,100,200,300} x 3 = 21 on one 300-demo set, + stride    |
 | connectors       | Table IV  | (A-D + car door) x 3 = 15; A-D in the positioning setup; 300 demos (cpu: 108) |
 | mse-vs-success   | §V        | none: a scatter over every cell run so far                               |
+| policies         | issue 18  | 4 policies x 2 connectors x 3 = 24, then m in {10,25,50} for the best two: 36 |
 | paper            | all       | the union                                                                |
 """
 
@@ -279,6 +280,97 @@ def _calibration(scale: Scale, state: Mapping[str, Any]) -> list[Entry]:
     return entries
 
 
+POLICY_ROWS: tuple[tuple[str, str, str], ...] = (
+    ("paper FF/FF (first)", "bc", "first"),
+    ("paper FF/FF (ensemble)", "bc", "ensemble"),
+    ("ACT (ensemble)", "act", "ensemble"),
+    ("Diffusion (n:8)", "diffusion", "n:8"),
+)
+"""(row, policy kind, --execute) of the policies study (issue 18)."""
+POLICY_DEMOS: tuple[int, ...] = (10, 25, 50, 108)
+POLICIES_REALISM = "hardware"
+"""The profile of the policies study while the scale's is the default ideal (issue 18)."""
+
+
+def policies_scale(scale: Scale) -> Scale:
+    """The scale under ``hardware`` unless another profile than ideal was asked for (--realism)."""
+    if scale.realism != "ideal":
+        return scale
+    from connector_bc.sim.realism import resolve_realism
+
+    return dataclasses.replace(scale, realism=resolve_realism(POLICIES_REALISM).spec)
+
+
+def policy_cell(scale: Scale, data: DatasetSpec, seed: int, kind: str, execute: str,
+                max_demos: int | None = None) -> BCCell:
+    """A cell of policy ``kind`` executed with ``execute``, k = 10 and the kind's h (bc: 10; act,
+    diffusion: their preset's); n:N is capped at h."""
+    from connector_bc.policy.execution import ExecutionConfig
+    from connector_bc.policy.presets import get_preset
+
+    horizon = 10 if kind == "bc" else get_preset(scale.preset, kind=kind).horizon
+    execution = ExecutionConfig.parse(execute)
+    if execution.mode == "chunk":
+        execution = dataclasses.replace(execution, steps=min(execution.steps, horizon))
+    cell = bc_cell(scale, data, seed, history=10, horizon=horizon, max_demos=max_demos)
+    return dataclasses.replace(cell, policy=kind, execution=execution.label(),
+                               head=cell.head if kind == "bc" else None)
+
+
+def policy_datasets(scale: Scale) -> list[tuple[str, DatasetSpec]]:
+    """(label, 108-demo set) of the car door and connector D (positioning), where BC has the most
+    headroom."""
+    return [(scale.car_door, car_door_108(scale)),
+            ("D", dataset(scale, "D", POSITIONING_SETUP, scale.grid_108, scale.val_108))]
+
+
+def _policies(scale: Scale, state: Mapping[str, Any]) -> list[Entry]:
+    """Stage 1 of the policies study: every row of :data:`POLICY_ROWS` at 108 demos on the car door
+    and on D, under the ``hardware`` profile (:func:`policies_scale`)."""
+    scale = policies_scale(scale)
+    state["derived"]["realism"] = scale.realism
+    entries = []
+    for connector, data in policy_datasets(scale):
+        n = grid_size(data.grid)
+        for row, kind, execute in POLICY_ROWS:
+            entries += [Entry(policy_cell(scale, data, seed, kind, execute),
+                              {"row": row, "connector": connector, "x": n}) for seed in scale.seeds]
+    return entries
+
+
+def best_policy_rows(entries: Sequence[Entry], results: Mapping[str, Any], seeds: Sequence[int],
+                     count: int = 2) -> list[str] | None:
+    """The ``count`` rows with the highest mu_SR averaged over both connectors (ties: table order);
+    None until every cell of stage 1 is done."""
+    groups = group_results([e.to_dict() for e in entries], results, ("row", "connector"))
+    if not groups or any(len(v) < len(seeds) for v in groups.values()):
+        return None
+    order = [r for r, _, _ in POLICY_ROWS]
+    score = {row: float(np.mean([summarize(v)["mu_sr"] for (r, _), v in groups.items() if r == row]))
+             for row in order}
+    return sorted(order, key=lambda r: (-score[r], order.index(r)))[:count]
+
+
+def _policies_demos(scale: Scale, state: Mapping[str, Any]) -> list[Entry]:
+    """Stage 2: the demos curve (m = 10, 25, 50, 108, subsets of the same sets) of the best two rows."""
+    best = best_policy_rows(state["entries"][0], state["results"], scale.seeds)
+    if best is None:
+        raise StageBlocked("stage 1 of the policies study is incomplete, so the best two rows are not known yet")
+    state["derived"]["best_two"] = best
+    scale = policies_scale(scale)
+    rows = {r: (kind, execute) for r, kind, execute in POLICY_ROWS}
+    entries = []
+    for connector, data in policy_datasets(scale):
+        n = grid_size(data.grid)
+        counts = sorted({m for m in POLICY_DEMOS if m < n} | {n})
+        for row in best:
+            kind, execute = rows[row]
+            entries += [Entry(policy_cell(scale, data, seed, kind, execute, max_demos=m),
+                              {"row": row, "connector": connector, "x": m, "curve": "demos"})
+                        for m in counts for seed in scale.seeds]
+    return entries
+
+
 class StageBlocked(Exception):
     """A stage needs results of an earlier stage that are not all there (a cell failed)."""
 
@@ -297,10 +389,12 @@ STUDIES: dict[str, Study] = {
                      "realism", (_realism,)),
     "calibration": Study("calibration", "Calibration proxy of Fig. 3 (k = 1, 10) and Fig. 4 (m = 10, 50)",
                          "calibration", (_calibration,)),
+    "policies": Study("policies", "The paper's network against ACT and Diffusion Policy (car door and D, hardware "
+                      "profile)", "policies", (_policies, _policies_demos)),
 }
 PAPER_ORDER: tuple[str, ...] = ("backbones", "history-horizon", "sensor", "heads", "demos", "connectors",
                                 "mse-vs-success")
-STUDY_NAMES: tuple[str, ...] = (*PAPER_ORDER, "realism", "calibration", "paper")
+STUDY_NAMES: tuple[str, ...] = (*PAPER_ORDER, "realism", "calibration", "policies", "paper")
 
 
 def resolve_studies(name: str) -> list[Study]:
