@@ -8,6 +8,14 @@ initialised (latency does not depend on the weights). torch's intra-op threads a
 
     python benchmarks/inference_latency.py                       # cpu + paper, 1,000 steps each
     python benchmarks/inference_latency.py --steps 200 --paper-steps 50
+
+ACT and Diffusion Policy (issue 18; ``--kinds``): the same step for ``train --policy act`` and
+``--policy diffusion`` at each preset, in torch (no ONNX export: DDIM is a loop). Every step plans
+(receding horizon), so the numbers are the worst case of any execution mode: with ``--execute n:8``
+only one step in eight plans. Diffusion Policy is timed at each DDIM step count of
+``--ddim-steps``, and the script says which counts hold the 50 ms deadline (the worst step below it).
+
+    python benchmarks/inference_latency.py --presets cpu --kinds act diffusion --backends torch --steps 200
 """
 
 from __future__ import annotations
@@ -36,7 +44,13 @@ class Args:
     """torch.set_num_threads and onnxruntime intra_op_num_threads. 1 by default: on the shared 2-core
     machines one thread gave lower median and worst case than 2 for both presets."""
     backends: tuple[str, ...] = ("torch", "onnxruntime")
-    """torch | onnxruntime."""
+    """torch | onnxruntime (onnxruntime for bc only)."""
+    kinds: tuple[str, ...] = ("bc", "act", "diffusion")
+    """Policy kinds (train --policy) to time."""
+    ddim_steps: tuple[int, ...] = (4, 8, 10, 16)
+    """diffusion only: DDIM inference step counts to time."""
+    deadline_ms: float = 50.0
+    """The control deadline (20 Hz): which DDIM step counts keep the worst step below it."""
 
 
 def cpu_name() -> str:
@@ -99,6 +113,8 @@ def main(args: Args) -> None:
     )
     rows = []
     for name in args.presets:
+        if "bc" not in args.kinds:
+            break
         torch.manual_seed(0)
         policy = BCPolicy(get_preset(name)).eval()
         size = policy.config.image_size
@@ -118,12 +134,51 @@ def main(args: Args) -> None:
                     ms = time_steps(OnnxStep(policy, path, args.threads), observations, steps, args.warmup)
             else:
                 raise SystemExit(f"unknown backend {backend!r}; known: torch, onnxruntime")
-            rows.append((name, backend, steps, np.median(ms), np.percentile(ms, 99), ms.max()))
+            rows.append((name, "bc", backend, steps, np.median(ms), np.percentile(ms, 99), ms.max()))
+    rows += kind_rows(args)
     print()
-    print("| preset | backend | steps | median (ms) | p99 (ms) | worst (ms) |")
-    print("|---|---|---|---|---|---|")
-    for name, backend, steps, med, p99, worst in rows:
-        print(f"| {name} | {backend} | {steps} | {med:.2f} | {p99:.2f} | {worst:.2f} |")
+    print("| preset | policy | backend | steps | median (ms) | p99 (ms) | worst (ms) | parameters |")
+    print("|---|---|---|---|---|---|---|---|")
+    for name, kind, backend, steps, med, p99, worst, *params in rows:
+        print(f"| {name} | {kind} | {backend} | {steps} | {med:.2f} | {p99:.2f} | {worst:.2f} | "
+              f"{f'{params[0]:,}' if params else '—'} |")
+    for name in args.presets:
+        ddim = [(int(kind.split()[-1]), worst) for n, kind, _, _, _, _, worst, *_ in rows
+                if n == name and kind.startswith("diffusion")]
+        if ddim:
+            held = [s for s, worst in ddim if worst < args.deadline_ms]
+            print(f"\n{name}: Diffusion Policy holds the {args.deadline_ms:g} ms deadline (worst step) at DDIM steps "
+                  f"{', '.join(map(str, held)) or 'none of ' + ', '.join(str(s) for s, _ in ddim)}")
+
+
+def kind_rows(args: Args) -> list[tuple]:
+    """ACT and Diffusion Policy rows (torch): (preset, policy, backend, steps, median, p99, worst, params)."""
+    import torch
+
+    from connector_bc.policy.model import count_parameters
+    from connector_bc.policy.presets import get_preset
+    from connector_bc.policy.runtime import BCPolicy
+
+    rows = []
+    for name in args.presets:
+        for kind in (k for k in args.kinds if k != "bc"):
+            torch.manual_seed(0)
+            policy = BCPolicy(get_preset(name, kind=kind)).eval()
+            size = policy.config.image_size
+            rng = np.random.default_rng(0)
+            observations = [{"image": rng.integers(0, 256, (size, size), dtype=np.uint8),
+                             "wrench": rng.normal(size=6).astype(np.float32)} for _ in range(32)]
+            steps = args.paper_steps if (name == "paper" and args.paper_steps) else args.steps
+            variants = [(f"act h={policy.config.horizon}", None)] if kind == "act" else \
+                [(f"diffusion h={policy.config.horizon} DDIM {s}", s) for s in args.ddim_steps]
+            for label, ddim in variants:
+                if ddim is not None:
+                    policy.network.set_inference_steps(ddim)
+                policy.reset()
+                ms = time_steps(policy.select_action, observations, steps, args.warmup)
+                rows.append((name, label, "torch", steps, np.median(ms), np.percentile(ms, 99), ms.max(),
+                             count_parameters(policy.network)))
+    return rows
 
 
 if __name__ == "__main__":

@@ -198,3 +198,26 @@ def test_a_corrupted_last_state_refuses_to_resume(tiny_store, tmp_path):
     weights.write_bytes(bytes(data))
     with pytest.raises(CheckpointError, match="last/model.safetensors is corrupted"):
         train_run(tiny(tiny_store, out, resume=True, epochs=2), 0, out)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("policy", "execute", "extra"), [
+    ("act", "ensemble", ["--act-image-encoder", "per_frame"]),
+    ("diffusion", "n:4", ["--inference-steps", "2"]),
+])
+def test_tiny_train_and_evaluate_act_and_diffusion(tiny_store, tmp_path, policy, execute, extra):
+    """train --policy act|diffusion at the tiny preset, then evaluate --execute through the same run loop."""
+    run = tmp_path / policy
+    assert main(["train", "--data", str(tiny_store), "--out", str(run), "--preset", "tiny", "--policy", policy,
+                 "--trials", "0", "--no-progress", "--threads", "1", *extra]) == 0
+    doc = json.loads((run / "best" / "config.json").read_text())
+    assert doc["config"]["kind"] == policy
+    out_json = tmp_path / "eval.json"
+    assert main(["evaluate", "--policy", str(run), "--trials", "1", "--execute", execute, "--json", str(out_json)]) == 0
+    result = json.loads(out_json.read_text())
+    from connector_bc.policy.execution import ExecutionConfig
+
+    assert result["execution"] == result["per_seed"][0]["execution"] == ExecutionConfig.parse(execute).label()
+    assert result["trials"] == 1
+    assert main(["train", "--data", str(tiny_store), "--out", str(tmp_path / "bad"), "--preset", "tiny",
+                 "--policy", policy, "--head", "feedforward"]) == 2  # a bc-only flag, one-line error

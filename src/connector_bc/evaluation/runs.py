@@ -126,5 +126,5 @@ def evaluate_runs(path: Path, trials: int, seed: int | None = None, video_dir: P
                                      realism=realism, other_realism=other_realism, wrap=wrap,
                                      workers=workers, threads=threads))
     return {"policy": str(path), "connector": per_seed[0]["connector"], "setup": per_seed[0]["setup"],
-            "poses": per_seed[0]["poses"], "realism": per_seed[0]["realism"],
+            "poses": per_seed[0]["poses"], "realism": per_seed[0]["realism"], "execution": per_seed[0]["execution"],
             "realism_shift": any(r["realism_shift"] for r in per_seed), **aggregate(per_seed), "per_seed": per_seed}

@@ -39,8 +39,8 @@ Sizes (``cpu`` preset, the kind's default; presets.py) against ACT's (its paper 
 | image encoder            | ResNet18 per camera, layer4 map | stacked small_cnn (or per_frame) | the preset's backbone | small_cnn 8-8 |
 | ensembling m             | 0.01                  | 0.01 (``--execute ensemble``) | 0.01 | 0.01 |
 
-With the ``cpu`` preset (small_cnn 32-64-64-64, k = 10, h = 20) the network has about 1.0 M
-parameters (test_act_params_are_documented pins it).
+With the ``cpu`` preset (small_cnn 32-64-64-64, k = 10, h = 20) the network has 1,228,135
+parameters (1,218,630 with ``per_frame``; tests/policy/test_kinds.py pins the first).
 
 Other differences from ACT, all deliberate: one grayscale camera with a k-frame history and a
 wrench history instead of four RGB cameras and joint positions; positions are added once to the

@@ -28,7 +28,7 @@ Sizes (``cpu`` preset, the kind's default; presets.py) against Diffusion Policy'
 
 | setting               | Diffusion Policy (CNN)           | here (`cpu`)        | `paper` preset   | `tiny`    |
 |-----------------------|----------------------------------|---------------------|------------------|-----------|
-| U-Net widths          | 256, 512, 1024                   | 64, 128, 256        | 256, 512, 1024   | 8, 16     |
+| U-Net widths          | 256, 512, 1024 (3 levels)        | 64, 128 (2 levels)  | 256, 512, 1024   | 8, 16     |
 | kernel, GroupNorm groups | 5, 8                          | 5, 8                | 5, 8             | 3, 4      |
 | step embedding        | 128 (DP) / 256 (LeRobot)         | 64                  | 128              | 8         |
 | observation horizon   | T_o = 2                          | k = 10 (the cpu preset's, same inputs as bc) | 10 | 2   |
@@ -39,8 +39,11 @@ Sizes (``cpu`` preset, the kind's default; presets.py) against Diffusion Policy'
 | epochs                | 3000 (PushT)                     | 10 (the cpu preset's, as bc) | 10      | 1         |
 | vision                | ResNet18 per frame, GroupNorm, spatial softmax | small_cnn 32-64-64-64 (GroupNorm, spatial softmax) on the stacked frames | the preset's backbone | small_cnn 8-8 |
 
-With the ``cpu`` preset the network has about 4.0 M parameters (test_diffusion_params_are_documented
-pins it). benchmarks/inference_latency.py times the DDIM step counts against the 50 ms deadline.
+With the ``cpu`` preset the network has 1,456,935 parameters (tests/policy/test_kinds.py pins it).
+Two levels, not three: on one CPU thread a U-Net call costs about its number of ops (the chunk is
+only 16 steps long), and the third level (64-128-256, 4.9 M parameters) took 22 ms a call against
+8 ms for 64-128 on the loaded 2-core dev box, i.e. 10 DDIM steps could not hold the 50 ms deadline.
+benchmarks/inference_latency.py times the DDIM step counts against it.
 
 Other differences, all deliberate: one grayscale camera with a k-frame history stacked as channels
 (DP encodes each of its T_o frames separately) and a wrench history instead of the robot's pose;
@@ -74,7 +77,7 @@ PREDICTION_TYPES = ("epsilon", "sample")
 class DiffusionConfig:
     """The Diffusion Policy network (kind ``diffusion``); defaults are the ``cpu`` preset's."""
 
-    down_dims: tuple[int, ...] = (64, 128, 256)
+    down_dims: tuple[int, ...] = (64, 128)
     """U-Net channel widths per level."""
     kernel_size: int = 5
     n_groups: int = 8

@@ -53,18 +53,20 @@ class ExecutionConfig:
         ``chunk:N`` are aliases of the first two."""
         spelled, _, arg = text.strip().partition(":")
         if spelled not in SPELLINGS:
-            raise ValueError(f"--execute {text!r}: unknown mode {spelled!r}; known: first, n:N, ensemble[:m] "
+            raise ValueError(f"--execute {text!r}: unknown execution mode {spelled!r}; known: first, n:N, ensemble[:m] "
                              "(aliases receding, chunk:N)")
         mode = SPELLINGS[spelled]
+        if spelled == "n" and not arg:
+            raise ValueError(f"--execute {text!r}: n needs the number of steps, e.g. n:8")
         try:
             if mode == "chunk":
                 return cls(mode, steps=int(arg or 1))
             if mode == "ensemble":
                 return cls(mode, decay=float(arg) if arg else cls.decay)
         except ValueError as err:
-            raise ValueError(f"--execute {text!r}: {err}") from None
+            raise ValueError(f"--execute {text!r}: bad execution mode argument: {err}") from None
         if arg:
-            raise ValueError(f"--execute {text!r}: {spelled} takes no argument")
+            raise ValueError(f"--execute {text!r}: execution mode {spelled} takes no argument")
         return cls(mode)
 
     def label(self) -> str:

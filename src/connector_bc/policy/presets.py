@@ -16,7 +16,7 @@ sizes and every difference from the papers are in policy/act.py and policy/diffu
 | `act`       | `cpu`   | 20 | 1e-4 | d 128, 4 heads, ff 512, 2 + 1 layers, CVAE 2 layers, z 32, beta 10 |
 | `act`       | `paper` | 40 | 1e-5 | d 512, 8 heads, ff 3200, 4 + 1 layers, CVAE 4 layers, z 32, beta 10 |
 | `act`       | `tiny`  | 4  | 1e-3 | d 16, 2 heads, ff 32, 1 + 1 layers, CVAE 1 layer, z 4        |
-| `diffusion` | `cpu`   | 16 | 1e-4 | U-Net 64-128-256, step embedding 64, DDPM 100 / DDIM 10 steps |
+| `diffusion` | `cpu`   | 16 | 1e-4 | U-Net 64-128, step embedding 64, DDPM 100 / DDIM 10 steps     |
 | `diffusion` | `paper` | 16 | 1e-4 | U-Net 256-512-1024, step embedding 128, DDPM 100 / DDIM 10    |
 | `diffusion` | `tiny`  | 8  | 1e-3 | U-Net 8-16, kernel 3, 4 groups, step embedding 8, DDIM 4      |
 

@@ -1,0 +1,61 @@
+"""The policies study (issue 18): its cells, their keys, both stages and the report, without training."""
+
+import csv
+import dataclasses
+
+from connector_bc.experiments.cells import Paths, cell_from_config
+from connector_bc.experiments.report import write_report
+from connector_bc.experiments.scales import SCALES
+from connector_bc.experiments.studies import POLICY_ROWS, STUDIES, bc_cell, car_door_108, policies_scale, run_studies
+
+CPU = SCALES["cpu"]
+
+
+def test_stage_one_cells_keys_and_profile():
+    entries = STUDIES["policies"].stages[0](CPU, {"derived": {}})
+    assert len(entries) == len(POLICY_ROWS) * 2 * len(CPU.seeds) == 24
+    cells = {(e.role["connector"], e.role["row"], e.cell.seed): e.cell for e in entries}
+    first = cells[("car_door", "paper FF/FF (first)", 0)]
+    assert first.data.realism == "hardware" and first.data.demonstrator == "human-like-2"
+    # the paper's cell keeps the key it has in every other study: no policy or execution field
+    hardware = policies_scale(CPU)
+    assert first.key == bc_cell(hardware, car_door_108(hardware), 0, history=10, horizon=10).key
+    assert {"policy", "execution"}.isdisjoint(first.config())
+    act = cells[("D", "ACT (ensemble)", 0)]
+    assert act.config()["policy"] == "act" and act.config()["execution"] == "ensemble:0.01" and act.horizon == 20
+    assert act.data.connector == "D" and act.data.setup == "positioning"
+    dp = cells[("car_door", "Diffusion (n:8)", 1)]
+    assert (dp.policy, dp.execution, dp.horizon, dp.head) == ("diffusion", "n:8", 16, None)
+    assert dp.train_config(dp.data, dp.data, None or _ctx()).policy_config().kind == "diffusion"
+    keys = {c.key for c in cells.values()}
+    assert len(keys) == 24
+    for cell in (first, act, dp):  # a result's config rebuilds the same cell
+        assert cell_from_config(cell.config()).key == cell.key
+    assert dataclasses.replace(first, execution="ensemble:0.01").key != first.key
+
+
+def _ctx():
+    from pathlib import Path
+
+    from connector_bc.experiments.cells import CellContext
+
+    return CellContext(paths=Paths(Path("unused")))
+
+
+def test_both_stages_run_and_the_report_has_the_columns(tmp_path, fake_backend):
+    def score(cell):
+        sr = {"bc": 0.6, "act": 0.8, "diffusion": 0.75}[cell.policy] + (0.1 if cell.execution == "first" else 0.0)
+        return (min(sr, 1.0) if cell.max_demos is None else 0.3 + cell.max_demos / 300), 0.03
+
+    summary = run_studies("policies", CPU, Paths(tmp_path), fake_backend(score), command="connector-bc study policies")
+    assert not summary["failed"] and summary["ran"] == 24 + 2 * 2 * 3 * 3  # 36 new curve cells, m = 108 reused
+    written = write_report(tmp_path, names=["policies"])
+    assert written["studies"] == ["policies"]
+    md = (written["dir"] / "policies.md").read_text()
+    assert ("| Connector | Policy (execution) | m | μ_SR | σ_SR | t_bc / t_demo | parameters | train s / epoch | "
+            "inference median (ms) | p99 (ms) | worst (ms) | seeds |") in md
+    assert "Demos curve for the best two rows at m = 108: ACT (ensemble), Diffusion (n:8)." in md
+    assert "hardware" in md
+    rows = list(csv.DictReader(open(written["dir"] / "policies.csv")))
+    assert {r["m"] for r in rows} == {"10", "25", "50", "108"}
+    assert (written["dir"] / "policies.png").stat().st_size > 1000

@@ -1,0 +1,143 @@
+"""Policy kinds (bc, act, diffusion): each overfits a tiny batch, and save -> load is exact."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import pickle
+
+import numpy as np
+import pytest
+import torch
+
+from connector_bc.policy.checkpoint import CheckpointError
+from connector_bc.policy.model import POLICY_KINDS, count_parameters
+from connector_bc.policy.presets import get_preset
+from connector_bc.policy.runtime import ACTION, ACTION_MASK, OBS_IMAGES, OBS_WRENCH, BCPolicy, NormStats
+
+STATS = NormStats(wrench_mean=(0.1, 0, -2, 0, 0, 1e-4), wrench_std=(1, 1, 3, 1e-3, 2e-3, 1e-3), image_mean=90.5,
+                  image_std=40.25)
+
+
+def _batch(config, n: int = 4, seed: int = 0) -> dict[str, torch.Tensor]:
+    gen = torch.Generator().manual_seed(seed)
+    s, k, h = config.image_size, config.history, config.horizon
+    mask = torch.ones(n, h, dtype=torch.bool)
+    mask[0, -1] = False  # a padded target past an episode's end
+    return {OBS_IMAGES: torch.randn(n, k, s, s, generator=gen), OBS_WRENCH: torch.randn(n, k, 6, generator=gen),
+            ACTION: torch.rand(n, h, 6, generator=gen) * 1.6 - 0.8, ACTION_MASK: mask}
+
+
+def _fixed_seed_loss(policy, batch, seed: int = 123) -> float:
+    """The training loss with its noise fixed (diffusion draws t and the noise; ACT draws z)."""
+    state = torch.get_rng_state()
+    torch.manual_seed(seed)
+    with torch.no_grad():
+        loss = float(policy(batch)[0])
+    torch.set_rng_state(state)
+    return loss
+
+
+@pytest.mark.parametrize("kind", POLICY_KINDS)
+def test_each_kind_overfits_a_tiny_batch(kind):
+    """bc and ACT: the executed chunk's MSE falls below a fifth in 150 Adam steps. Diffusion: the
+    denoising loss at fixed noise falls below 0.8 of its start in 200 steps (epsilon prediction at
+    every noise level is slow to drive to zero; a U-Net of 32-64 channels, tiny otherwise)."""
+    torch.manual_seed(0)
+    config = get_preset("tiny", kind=kind)
+    if kind == "act":  # no dropout: a fixed batch must be fitted, not regularised
+        config = dataclasses.replace(config, act=dataclasses.replace(config.act, dropout=0.0))
+    if kind == "diffusion":
+        config = dataclasses.replace(config, diffusion=dataclasses.replace(
+            config.diffusion, down_dims=(32, 64), n_groups=8, step_embed_dim=16))
+    policy = BCPolicy(config, STATS)
+    batch = _batch(config, n=2)
+    optimizer = torch.optim.Adam(policy.network.parameters(), lr=3e-3)
+
+    def measure() -> float:
+        policy.eval()
+        with torch.no_grad():
+            value = _fixed_seed_loss(policy, batch) if kind == "diffusion" else float(policy.validation_loss(batch)[0])
+        policy.train()
+        return value
+
+    before = measure()
+    for _ in range(200 if kind == "diffusion" else 150):
+        loss, _ = policy(batch)
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+    after = measure()
+    assert after < (0.8 if kind == "diffusion" else 0.2) * before, (kind, before, after)
+
+
+@pytest.mark.parametrize("kind", POLICY_KINDS)
+def test_save_load_round_trip_is_exact(tmp_path, kind, monkeypatch):
+    torch.manual_seed(0)
+    policy = BCPolicy(get_preset("tiny", kind=kind), STATS)
+    path = policy.save(tmp_path / "ckpt")
+    monkeypatch.setattr(torch, "load", lambda *a, **k: pytest.fail("torch.load used"))
+    monkeypatch.setattr(pickle, "loads", lambda *a, **k: pytest.fail("unpickling used"))
+    loaded = BCPolicy.load(path)
+    assert loaded.config == policy.config and loaded.stats == STATS
+    assert type(loaded.network) is type(policy.network)
+    a, b = policy.network.state_dict(), loaded.network.state_dict()
+    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+    rng = np.random.default_rng(0)
+    size = policy.config.image_size
+    observations = [{"image": rng.integers(0, 256, (size, size), dtype=np.uint8),
+                     "wrench": rng.normal(size=6).astype(np.float32) * 1e-3} for _ in range(4)]
+    for p in (policy, loaded):
+        p.reset()
+    for obs in observations:  # diffusion: the same noise seed after reset, so the same samples
+        assert np.array_equal(policy.select_action(obs), loaded.select_action(obs))
+
+
+def test_config_json_keeps_bc_unchanged_and_names_the_other_kinds(tmp_path):
+    docs = {}
+    for kind in POLICY_KINDS:
+        docs[kind] = json.loads((BCPolicy(get_preset("tiny", kind=kind)).save(tmp_path / kind) / "config.json")
+                                .read_text())["config"]
+    assert {"kind", "act", "diffusion"}.isdisjoint(docs["bc"]) and "head" in docs["bc"]
+    assert docs["act"]["kind"] == "act" and "act" in docs["act"] and {"diffusion", "head"}.isdisjoint(docs["act"])
+    assert docs["diffusion"]["kind"] == "diffusion" and "act" not in docs["diffusion"]
+    doc = json.loads((tmp_path / "act" / "config.json").read_text())
+    doc["config"]["act"]["image_encoder"] = "hologram"
+    (tmp_path / "act" / "config.json").write_text(json.dumps(doc))
+    with pytest.raises(CheckpointError, match="image_encoder"):
+        BCPolicy.load(tmp_path / "act")
+
+
+def test_act_per_frame_encoder_has_spatial_tokens():
+    config = get_preset("tiny", kind="act")
+    config = dataclasses.replace(config, act=dataclasses.replace(config.act, image_encoder="per_frame"))
+    net = BCPolicy(config).network
+    assert net.image_tokens == config.history * 8 * 8  # 32 px -> two stride-2 convs -> 8 x 8 cells per frame
+    images, wrench = net.example_inputs(2)
+    assert net(images, wrench).shape == (2, config.horizon, 6)
+    with pytest.raises(ValueError, match="per_frame"):
+        BCPolicy(dataclasses.replace(config, vision=dataclasses.replace(config.vision, name="resnet18")))
+
+
+def test_act_and_diffusion_sizes_are_the_documented_ones():
+    # the numbers written in policy/act.py and policy/diffusion.py
+    assert count_parameters(BCPolicy(get_preset("cpu", kind="act")).network) == 1_228_135
+    assert count_parameters(BCPolicy(get_preset("cpu", kind="diffusion")).network) == 1_456_935
+    assert get_preset("cpu", kind="act").horizon == 20 and get_preset("cpu", kind="diffusion").horizon == 16
+    assert get_preset("cpu").to_dict() == get_preset("cpu", kind="bc").to_dict()
+
+
+def test_diffusion_inference_steps_and_sampling_are_deterministic_per_episode():
+    torch.manual_seed(0)
+    policy = BCPolicy(get_preset("tiny", kind="diffusion"))
+    images, wrench = policy.network.example_inputs(1)
+    with torch.no_grad():
+        policy.reset()
+        a = policy.network(images, wrench)
+        policy.reset()
+        b = policy.network(images, wrench)
+        c = policy.network(images, wrench)  # the generator moved on: other noise
+    assert torch.equal(a, b) and not torch.equal(b, c)
+    assert float(a.abs().max()) <= 1.0  # clip_sample
+    policy.network.set_inference_steps(2)
+    assert policy.config.diffusion.inference_steps == 2
