@@ -7,7 +7,10 @@ module                 contents
 ``vision``             VisionConfig, VISION_BACKBONES (25 torchvision + small_cnn)
 ``sensor``             SensorConfig, SENSOR_BACKBONES (feedforward, lstm, cnn1d, rocket)
 ``heads``              HeadConfig, ACTION_HEADS (feedforward, transformer_encoder/full)
-``model``              PolicyConfig, PolicyNetwork, count_parameters, flops_per_step
+``model``              PolicyConfig, PolicyNetwork, POLICY_KINDS, build_network, count_parameters
+``act``                ACTConfig, ACTNetwork (kind act: CVAE + transformer, Zhao et al. 2023)
+``diffusion``          DiffusionConfig, DiffusionNetwork (kind diffusion: 1D U-Net, Chi et al. 2023)
+``execution``          ExecutionConfig (--execute first | n:N | ensemble:m), with_execution
 ``presets``            PRESETS (cpu, paper, tiny), get_preset
 ``runtime``            BCPolicy, NormStats, batch key constants
 ``checkpoint``         save_checkpoint, load_network, CheckpointError
@@ -30,6 +33,11 @@ _EXPORTS = {
     "ACTION_HEADS": "heads",
     "PolicyConfig": "model",
     "PolicyNetwork": "model",
+    "POLICY_KINDS": "model",
+    "build_network": "model",
+    "ACTConfig": "act",
+    "DiffusionConfig": "diffusion",
+    "ExecutionConfig": "execution",
     "count_parameters": "model",
     "PRESETS": "presets",
     "get_preset": "presets",

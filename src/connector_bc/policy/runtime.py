@@ -12,7 +12,12 @@ training mean), for images and wrenches alike, the same value the sampler pads w
 padded step carries no signal in the space the network sees. A raw zero would be an extreme input
 after z-normalisation (torques are ~1e-3 N.m).
 
-Training: ``forward(batch) -> (loss, metrics)``, MSE over the horizon (paper eq. 4) on the sampler
+The network is the one of ``config.kind`` (policy/model.py: bc, the paper's; act; diffusion); each
+kind owns its loss, and ``reset()`` also restarts a sampling network's noise (diffusion).
+
+Training: ``forward(batch) -> (loss, metrics)``, the kind's loss (bc: the MSE over the horizon,
+paper eq. 4; act: L1 + beta KL; diffusion: the denoising MSE), and ``validation_loss(batch)``, the
+MSE of the chunk a rollout executes (checkpoint selection), both on the sampler
 layout (docs/ARCHITECTURE.md; images normalised float32, or raw uint8 which it normalises), ignoring ``action.mask == False`` targets and zeroing
 ``observation.mask == False`` inputs. The batch is never mutated.
 """
