@@ -43,7 +43,14 @@ With the ``cpu`` preset the network has 1,456,935 parameters (tests/policy/test_
 Two levels, not three: on one CPU thread a U-Net call costs about its number of ops (the chunk is
 only 16 steps long), and the third level (64-128-256, 4.9 M parameters) took 22 ms a call against
 8 ms for 64-128 on the loaded 2-core dev box, i.e. 10 DDIM steps could not hold the 50 ms deadline.
-benchmarks/inference_latency.py times the DDIM step counts against it.
+benchmarks/inference_latency.py times the DDIM step counts against it. Measured on the dev box
+while two study workers ran (load average 3.3-4.3 on 2 cores, nice 19; bc's cpu preset took
+6.6 ms median there against 1.45 ms on the paused machine, docs/results), per planning step:
+DDIM 2: 29 ms median / 49 p99 / 107 worst; 4: 57 / 162 / 222; 10 (the default): 106 / 166 / 272;
+16: 149 / 208 / 262. So under that load no step count holds 50 ms in the worst case and only
+2 steps holds it in the median; scaled by bc's 4.5x load factor, 10 steps would be about 24 ms
+median on a free core, which is an estimate, not a measurement: re-run the benchmark on a quiet
+machine before quoting it. With ``--execute n:8`` one step in eight plans.
 
 Other differences, all deliberate: one grayscale camera with a k-frame history stacked as channels
 (DP encodes each of its T_o frames separately) and a wrench history instead of the robot's pose;
