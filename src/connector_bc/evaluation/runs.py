@@ -86,7 +86,7 @@ def evaluate_run(run: Path, trials: int, seed: int | None = None, video_dir: Pat
     mean_bc = result["mean_steps_success"]
     result["time_ratio_vs_demonstrations"] = None if mean_bc is None else mean_bc / float(np.mean(demo_steps))
     return {"run": str(run), "connector": spec.name, "setup": setup, "poses": pose_source,
-            "execution": "receding" if execution is None else execution.label(), **result}
+            "execution": "first" if execution is None else execution.label(), **result}
 
 
 def aggregate(per_seed: list[dict[str, Any]]) -> dict[str, Any]:
@@ -126,5 +126,5 @@ def evaluate_runs(path: Path, trials: int, seed: int | None = None, video_dir: P
                                      realism=realism, other_realism=other_realism, wrap=wrap,
                                      workers=workers, threads=threads))
     return {"policy": str(path), "connector": per_seed[0]["connector"], "setup": per_seed[0]["setup"],
-            "poses": per_seed[0]["poses"], "realism": per_seed[0]["realism"],
+            "poses": per_seed[0]["poses"], "realism": per_seed[0]["realism"], "execution": per_seed[0]["execution"],
             "realism_shift": any(r["realism_shift"] for r in per_seed), **aggregate(per_seed), "per_seed": per_seed}
