@@ -98,3 +98,24 @@ def test_view_of_a_robot_run_folder_shows_the_policy_and_its_failure(tmp_path, c
     assert column(entities["/episode/outcome"], "TextLog:text") == [["failure: jammed, depth 4.00 mm"]]
     np.testing.assert_allclose(np.concatenate(column(entities["/episode/depth_mm"], "Scalars:scalars")),
                                [0, 1, 2, 3, 4], atol=1e-5)
+
+
+def test_view_of_an_intervention_shows_who_acted_at_each_switch(tmp_path, monkeypatch):
+    """Issue 20 asks for the actor once interventions exist (issue 16): policy, then operator, then policy."""
+    from connector_bc.data.store import DemoStore, EpisodeMeta
+
+    monkeypatch.delenv("DISPLAY", raising=False)
+    s = DemoStore.create(tmp_path / "i.zarr", image_size=(8, 8), attrs={"connector": "car_door"})
+    s.set_start_poses({"train": np.zeros((0, 4)), "val": np.zeros((0, 4)), "test": np.zeros((0, 4))}, {})
+    steps = 8
+    data = {"wrench": np.zeros((steps, 6), np.float32), "image": np.zeros((steps, 8, 8), np.uint8),
+            "action": np.zeros((steps, 6), np.float32), "time": np.arange(steps) * 0.05,
+            "privileged_pose": np.zeros((steps, 4), np.float32),
+            "actor": np.asarray(["policy"] * 3 + ["operator"] * 3 + ["policy"] * 2)}
+    s.add_episode(data, EpisodeMeta(connector="car_door", setup="car_door", source="intervention", split="train",
+                                    pose_index=-1, start_pose=(0.0, 0.0, 0.005, 0.0)))
+    out = tmp_path / "i.rrd"
+    assert main(["view", str(s.path), "--episode", "0", "--save", str(out)]) == 0
+    actor = read_rrd(out)["/episode/actor"]
+    assert [v[0] for v in column(actor, "TextLog:text")] == ["policy", "operator", "policy"]
+    assert column(actor, "step") == [0, 3, 6]

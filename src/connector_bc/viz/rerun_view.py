@@ -9,7 +9,7 @@ What one episode shows, under ``<prefix>/`` (ENTITIES):
 | wrench/<axis>/target | target wrench = action x max_wrench (10 N, 1 N·m at 1) | data/action |
 | tcp_pose/{dx_mm,dy_mm,dz_mm,dyaw_deg} | tip pose relative to the socket, where known | data/privileged_pose, info["tcp_pose"] |
 | depth_mm | insertion depth, max(0, -dz) | the same pose |
-| actor | who acted: the episode's source (policy, expert, spacemouse ...) | meta/episodes/source |
+| actor | who acted: the episode's source (policy, expert, spacemouse ...); per step, policy or operator, in an intervention episode | meta/episodes/source, data/actor |
 | outcome | success, or the failure mode, and the final depth, at the last step | meta, evaluate's result |
 | episode | the episode's metadata, as text (static) | meta/episodes |
 
@@ -156,9 +156,12 @@ def log_store_episode(rec, store_path: Path, episode: int, prefix: str = "episod
         meta["policy"] = str(read_column(runs["policy"], store.n_episodes)[episode])
     log = EpisodeLogger(rec, prefix, actor=str(meta["source"]))
     log.describe({"store": str(store_path), "episode": episode, **meta, **({"failure": failure} if failure else {})})
+    # per step, who acted (policy or operator): an intervention episode switches between them
+    actors = store.episode_actors(episode) if meta["source"] == "intervention" else None
     for t in range(len(data["action"])):
         log.step(t, image=data["image"][t], wrench=data["wrench"][t], action=data["action"][t],
-                 time=float(data["time"][t]), tcp_pose=data["privileged_pose"][t])
+                 time=float(data["time"][t]), tcp_pose=data["privileged_pose"][t],
+                 actor=None if actors is None else str(actors[t]))
     log.outcome(bool(meta["success"]), failure if failure else (None if meta["success"] else "unknown"))
     return meta
 
