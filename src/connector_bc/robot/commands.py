@@ -125,6 +125,19 @@ def connect_robot(config: URConfig, spec: Any, camera: Any | None, image_size: i
     return URRobot.connect(config, spec=spec, camera=camera, image_size=image_size)
 
 
+def _camera_and_robot(args: Any, config: URConfig, spec: Any, image_size: int) -> tuple[Any | None, Any]:
+    """The camera (unless --no-camera) and the connected robot of `robot run` and `robot improve`;
+    a robot that fails to connect closes the camera first."""
+    camera = None if args.no_camera else open_camera(
+        dataclasses.replace(args.camera, image_size=image_size, max_age=config.period))
+    try:
+        return camera, connect_robot(config, spec, camera, image_size)
+    except BaseException:
+        if camera is not None:
+            camera.close()
+        raise
+
+
 def open_camera(config: CameraConfig) -> Any:
     from connector_bc.robot.camera import Camera
 
@@ -178,14 +191,7 @@ def run(argv: list[str], prog: str) -> int:
     warn_if_slow(controller, image_size, config.deadline, args.warmup_steps)
     loop = config.loop_config(spec)
     poses = random_start_poses(spec, args.trials, args.seed)
-    camera = None if args.no_camera else open_camera(
-        dataclasses.replace(args.camera, image_size=image_size, max_age=config.period))
-    try:
-        robot = connect_robot(config, spec, camera, image_size)
-    except BaseException:
-        if camera is not None:
-            camera.close()
-        raise
+    camera, robot = _camera_and_robot(args, config, spec, image_size)
     episodes: list[dict[str, Any]] = []
     stops: dict[str, int] = {}
     code = 0
@@ -322,14 +328,7 @@ def improve(argv: list[str], prog: str) -> int:
     gate = SpaceMouseGate(teleop, gate_config)
     poses = fresh_poses(spec, args.seed, args.round, args.episodes, store.start_poses()["test"])
     loop = config.loop_config(spec)
-    camera = None if args.no_camera else open_camera(
-        dataclasses.replace(args.camera, image_size=image_size, max_age=config.period))
-    try:
-        robot = connect_robot(config, spec, camera, image_size)
-    except BaseException:
-        if camera is not None:
-            camera.close()
-        raise
+    camera, robot = _camera_and_robot(args, config, spec, image_size)
     from connector_bc.data.store import EpisodeMeta, FailedAttempt
 
     episodes: list[dict[str, Any]] = []

@@ -155,6 +155,17 @@ class ConnectorInsertionEnv(gym.Env):
         self.webcam = WebcamModel(self.realism.camera, self.image_size) if self.realism.camera.enabled else None
         self._tracking = np.ones(6)
         self._socket_geoms = np.flatnonzero(m.geom_bodyid == m.body("socket").id)
+        # per socket geom, which way it moves when the cavity widens (parts factor): the ±x walls
+        # along x, the ±y walls, the key slot's back with +y; the floor stays
+        self._widen_direction = np.zeros((m.ngeom, 3))
+        for g in self._socket_geoms:
+            name = m.geom(g).name
+            if name.startswith("wall_x"):
+                self._widen_direction[g, 0] = 1.0 if name.startswith("wall_xp") else -1.0
+            elif name.startswith("wall_yn"):
+                self._widen_direction[g, 1] = -1.0
+            elif name.startswith(("wall_yp", "slot_back")):
+                self._widen_direction[g, 1] = 1.0
         self._geom_pos0 = m.geom_pos.copy()
         self._geom_friction0 = m.geom_friction.copy()
 
@@ -214,14 +225,7 @@ class ConnectorInsertionEnv(gym.Env):
             return np.zeros(3), 0.0
         m.geom_friction[:, 0] = self._geom_friction0[:, 0] * (1 + rng.uniform(-f.friction_spread, f.friction_spread))
         widen = self.spec_connector.socket.clearance * rng.uniform(-f.clearance_spread, f.clearance_spread) / 2
-        for g in self._socket_geoms:
-            name = m.geom(g).name
-            if name.startswith("wall_x"):
-                m.geom_pos[g, 0] += widen if name.startswith("wall_xp") else -widen
-            elif name.startswith("wall_yn"):
-                m.geom_pos[g, 1] -= widen
-            elif name.startswith(("wall_yp", "slot_back")):
-                m.geom_pos[g, 1] += widen
+        m.geom_pos[:] += widen * self._widen_direction
         if self.setup != "car_door":
             return np.zeros(3), 0.0  # the positioning stage is measured: its pose is known
         offset = np.array([*rng.normal(0, f.placement_lateral, 2), 0.0])
