@@ -117,3 +117,19 @@ def test_baseline_uses_the_tuned_stride_when_one_ships(tmp_path, monkeypatch):
     untuned = stride_baseline(car_door_300(CPU), 30)
     assert untuned.policy == "stride" and untuned.tuned_sha is None
     assert BCCell.kind != type(tuned).kind
+
+
+def test_a_realism_profile_is_keyed_by_its_values(monkeypatch):
+    from connector_bc.sim import realism
+
+    spec = DatasetSpec("car_door", "car_door", "3,6,6", 10, 30, 96, realism="hardware")
+    explicit = dataclasses.replace(spec, realism=f"hardware:ft.noise_force={realism.FTFactor().noise_force}")
+    other = dataclasses.replace(spec, realism="hardware:ft.noise_force=1.75")
+    assert explicit.name == spec.name and other.name != spec.name
+    cell = bc_cell(get_scale("tiny"), spec, 0, history=10, horizon=1)
+    assert cell_from_config(cell.config()).key == cell.key
+    # A new default for `hardware` (a recalibration) gives its cells new keys: none is reused.
+    before = cell.key
+    changed = realism.PROFILES["hardware"].with_values("ft", noise_force=0.9)
+    monkeypatch.setitem(realism.PROFILES, "hardware", changed)
+    assert cell.key != before and spec.name != explicit.name

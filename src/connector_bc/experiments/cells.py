@@ -9,7 +9,8 @@ writes one small JSON result. Layout under the study folder ``OUT`` (``WORK`` de
 
 The key is a hash of the cell's config only (never of the study that asked for it), so a study
 reuses every cell another study already ran, and an interrupted study resumes where it stopped.
-Fields that do not change the result (threads, device, backend) are not part of the key.
+Fields that do not change the result (threads, device, backend) are not part of the key, and a
+realism profile enters it by its values (``realism_values``), not by its spelling.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ from typing import Any, ClassVar
 
 from connector_bc.demos.demonstrators import DEFAULT_DEMONSTRATOR, check_demonstrator
 from connector_bc.policy.latency import inference_latency
+from connector_bc.sim.realism import resolve_realism
 from connector_bc.sim.webcam import IMAGE_FORMAT
 from connector_bc.training.config import TrainConfig
 
@@ -41,14 +43,28 @@ default becomes later)."""
 
 
 def _spec_dict(spec: DatasetSpec) -> dict[str, Any]:
+    """The spec as a cell's result records it. A profile other than ``ideal`` also records its
+    ``realism_values`` (sim/realism.RealismProfile.values_id): the spec string alone names values
+    relative to the profile's defaults of the day."""
     d = asdict(spec)
     if d["demonstrator"] == LEGACY_DEMONSTRATOR:
         del d["demonstrator"]
     if d["realism"] == "ideal":  # keys from before realism profiles stay valid
         del d["realism"]
+    else:
+        d["realism_values"] = resolve_realism(d["realism"]).values_id
     if d["images"] == LEGACY_IMAGES:
         del d["images"]
     return d
+
+
+def _key_form(config: dict[str, Any]) -> dict[str, Any]:
+    """What a key hashes: the config, with a profile keyed by its values and not by its spelling."""
+    data = config.get("data", config)
+    if "realism_values" not in data:
+        return config
+    data = {k: v for k, v in data.items() if k != "realism"}
+    return {**config, "data": data} if "data" in config else data
 
 CELL_FORMAT = 1
 """Bumped when a change of the protocol makes old results incomparable (it is part of every key)."""
@@ -115,7 +131,7 @@ class DatasetSpec:
     @property
     def name(self) -> str:
         grid = self.grid.replace(",", "x")
-        return f"{self.connector}-{self.setup}-{grid}-{self.image_size}px-{stable_hash(_spec_dict(self), 8)}"
+        return f"{self.connector}-{self.setup}-{grid}-{self.image_size}px-{stable_hash(_key_form(_spec_dict(self)), 8)}"
 
     def collect_argv(self, out: Path) -> list[str]:
         return ["collect", "--connector", self.connector, "--setup", self.setup, "--grid", self.grid,
@@ -254,7 +270,7 @@ class BCCell:
 
     @property
     def key(self) -> str:
-        return stable_hash(self.config())
+        return stable_hash(_key_form(self.config()))
 
     def label(self) -> str:
         d = self.data
@@ -342,7 +358,7 @@ class BaselineCell:
 
     @property
     def key(self) -> str:
-        return stable_hash(self.config())
+        return stable_hash(_key_form(self.config()))
 
     def label(self) -> str:
         return f"{self.policy} {self.data.connector}/{self.data.setup} J={self.trials}"
@@ -380,7 +396,8 @@ CELL_KINDS: dict[str, type] = {"bc": BCCell, "baseline": BaselineCell}
 def cell_from_config(config: dict[str, Any]) -> Cell:
     """Rebuild a cell from the ``config`` of its result JSON."""
     body = {k: v for k, v in config.items() if k not in ("kind", "format")}
-    body["data"] = DatasetSpec(**{"demonstrator": LEGACY_DEMONSTRATOR, "images": LEGACY_IMAGES, **body["data"]})
+    data = {k: v for k, v in body["data"].items() if k != "realism_values"}
+    body["data"] = DatasetSpec(**{"demonstrator": LEGACY_DEMONSTRATOR, "images": LEGACY_IMAGES, **data})
     try:
         cls = CELL_KINDS[config["kind"]]
     except KeyError:

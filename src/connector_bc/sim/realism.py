@@ -28,6 +28,8 @@ value only inside its range; docs/results/realism/ records what it chose.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import json
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -247,6 +249,14 @@ class RealismProfile:
 
     def to_dict(self) -> dict[str, Any]:
         return {"spec": self.spec, **dataclasses.asdict(self)}
+
+    @property
+    def values_id(self) -> str:
+        """``name@hash`` of every value, not of the spelling: a study cell keyed by it is never
+        reused once a profile's defaults change (a freeze, a recalibration), and two spellings of
+        the same values (``hardware`` and its explicit values) share their cells."""
+        text = json.dumps(dataclasses.asdict(self), sort_keys=True, default=str)
+        return f"{self.name}@{hashlib.sha256(text.encode()).hexdigest()[:12]}"
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> RealismProfile:
