@@ -39,6 +39,11 @@ def rekey(paths: Paths, dry_run: bool) -> list[tuple[str, str, str]]:
             rows.append((old, "", "current"))
             continue
         data = result["config"]["data"]
+        if "realism_values" in data and data["realism_values"] != resolve_realism(cell.data.realism).values_id:
+            # Keyed by values already, and its spec means other values today (the defaults moved).
+            rows.append((old, "", f"kept: made with {data['realism_values']}, {data['realism']!r} is "
+                                  f"{resolve_realism(cell.data.realism).values_id} today"))
+            continue
         if "realism_values" not in data and data.get("realism", "ideal") != "ideal":
             store = paths.datasets / f"{_old_dataset_name(data)}.zarr"
             if not store.exists():
@@ -55,8 +60,11 @@ def rekey(paths: Paths, dry_run: bool) -> list[tuple[str, str, str]]:
                     if not link.exists():
                         link.symlink_to(store.with_suffix(suffix).name)
         new = cell.key
+        if paths.result(new).exists() or (paths.runs / new).exists():
+            rows.append((old, "", f"kept: {new} exists already"))  # never overwrite a result
+            continue
         if not dry_run:
-            if (paths.runs / old).exists() and not (paths.runs / new).exists():
+            if (paths.runs / old).exists():
                 (paths.runs / old).rename(paths.runs / new)
             write_json_atomic(paths.result(new), {**result, "key": new, "config": cell.config()})
             path.unlink()

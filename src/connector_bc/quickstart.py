@@ -28,8 +28,8 @@ class QuickstartArgs:
     trials: int = 30
     """J unseen test trials."""
     seed: int = 0
-    realism: str = "ideal"
-    """The twin's realism profile (sim/realism.py): ideal | hardware. Each profile gets its own
+    realism: str = "hardware"
+    """The twin's realism profile (sim/realism.py): hardware | ideal. Each profile gets its own
     dataset and run under OUT."""
     scripted: bool = False
     """Only print the scripted controllers (expert, blind) on every connector and setup."""
@@ -59,8 +59,10 @@ def quickstart(argv: list[str], prog: str) -> int:
     out = console()
     from connector_bc.sim.realism import resolve_realism
 
-    realism = resolve_realism(args.realism).spec
-    tag = "" if realism == "ideal" else "_" + realism.replace(":", "_").replace(",", "_").replace("=", "-")
+    profile = resolve_realism(args.realism)
+    realism = profile.spec
+    # Named by the profile's values, so that a recalibrated profile never resumes an older store.
+    tag = "" if realism == "ideal" else "_" + profile.values_id.replace("@", "-")
     data, run, videos = (args.out / f"car_door_108{tag}.zarr", args.out / f"run_cpu_seed0{tag}",
                          args.out / f"videos{tag}")
     image_size = get_preset("cpu").image_size

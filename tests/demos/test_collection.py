@@ -71,6 +71,7 @@ def test_collect_command_with_the_real_env(tmp_path, monkeypatch, capsys):
     assert store.n_episodes == 3 and store.image_size == (16, 16)
     assert store.start_poses()["test"].shape == (3, 4)
     assert store.planner_config()["grid"] == [1, 1, 2]
+    assert store.attrs["realism"] == "hardware" and store.attrs["demonstrator"] == "human-like-2"  # the default
     assert validate_store(out).ok
     assert cmd.collect(args, prog="collect") == 2  # exists without --resume
     assert cmd.collect([*args, "--resume"], prog="collect") == 0
@@ -79,7 +80,7 @@ def test_collect_command_with_the_real_env(tmp_path, monkeypatch, capsys):
 
 
 def _spawn(tmp_path, marker, mark_episode, out):
-    args = ["--connector", "car_door", "--grid", "1,2,2", "--out", str(out), "--image-size", "16", "--val", "1", "--test", "2"]
+    args = ["--realism", "ideal", "--connector", "car_door", "--grid", "1,2,2", "--out", str(out), "--image-size", "16", "--val", "1", "--test", "2"]
     env = {**os.environ, "PYTHONPATH": str(HERE) + os.pathsep + os.environ.get("PYTHONPATH", "")}
     return subprocess.Popen([sys.executable, str(HERE / "collect_child.py"), str(marker), str(mark_episode), *args],
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)  # fmt: skip
@@ -117,7 +118,7 @@ def test_killing_collect_mid_episode_leaves_a_valid_store(tmp_path, sig):
         np.testing.assert_allclose(ep["privileged_pose"][0], table["start_pose"][e], atol=1e-4)
     if sig == signal.SIGINT:  # resume finishes the plan (4 train + 1 val) without duplicates
         marker2 = tmp_path / "never"
-        args = ["--connector", "car_door", "--grid", "1,2,2", "--out", str(out), "--image-size", "16", "--val", "1", "--test", "2", "--resume"]
+        args = ["--realism", "ideal", "--connector", "car_door", "--grid", "1,2,2", "--out", str(out), "--image-size", "16", "--val", "1", "--test", "2", "--resume"]
         done = subprocess.run([sys.executable, str(HERE / "collect_child.py"), str(marker2), "-1", *args],
                               env={**os.environ, "PYTHONPATH": str(HERE)}, capture_output=True, timeout=120)  # fmt: skip
         assert done.returncode == 0, done.stderr.decode()[-2000:]

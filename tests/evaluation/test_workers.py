@@ -93,7 +93,7 @@ def test_a_trained_run_gives_the_same_trials_on_two_workers(tmp_path):
     """The `evaluate --policy RUN` path (evaluation/runs.py): a tiny run, trained for one epoch,
     evaluated on its stored test poses; each worker loads the run itself."""
     store, run = tmp_path / "d.zarr", tmp_path / "run"
-    assert main(["collect", "--connector", "D", "--demos", "3", "--val", "1", "--test", "3", "--image-size", "32",
+    assert main(["collect", "--realism", "ideal", "--connector", "D", "--demos", "3", "--val", "1", "--test", "3", "--image-size", "32",
                  "--out", str(store), "--seed", "0"]) == 0
     assert main(["train", "--data", str(store), "--out", str(run), "--preset", "tiny", "--trials", "0",
                  "--no-progress", "--threads", "1"]) == 0

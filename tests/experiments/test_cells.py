@@ -130,6 +130,6 @@ def test_a_realism_profile_is_keyed_by_its_values(monkeypatch):
     assert cell_from_config(cell.config()).key == cell.key
     # A new default for `hardware` (a recalibration) gives its cells new keys: none is reused.
     before = cell.key
-    changed = realism.PROFILES["hardware"].with_values("ft", noise_force=0.9)
+    changed = realism.PROFILES["hardware"].with_values("ft", noise_force=1.5)
     monkeypatch.setitem(realism.PROFILES, "hardware", changed)
     assert cell.key != before and spec.name != explicit.name

@@ -14,7 +14,7 @@ from connector_bc.data.store import DemoStore
 def tiny_run(tmp_path_factory):
     root = tmp_path_factory.mktemp("improve")
     data = root / "tiny.zarr"
-    assert main(["collect", "--connector", "D", "--demos", "3", "--val", "1", "--test", "2", "--image-size", "32",
+    assert main(["collect", "--realism", "ideal", "--connector", "D", "--demos", "3", "--val", "1", "--test", "2", "--image-size", "32",
                  "--out", str(data), "--seed", "0"]) == 0
     run = root / "run"
     assert main(["train", "--data", str(data), "--out", str(run), "--preset", "tiny", "--trials", "0",

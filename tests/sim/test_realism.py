@@ -45,7 +45,7 @@ def test_spec_strings_are_canonical_and_errors_name_the_flag():
         resolve_realism("real")
     assert fold_factor_flags(["--out", "x", "--realism", "hardware", "--realism.camera", "off"]) == \
         ["--out", "x", "--realism", "hardware:camera=off"]
-    assert fold_factor_flags(["--realism.ft=on"]) == ["--realism", "ideal:ft=on"]
+    assert fold_factor_flags(["--realism.ft=off"]) == ["--realism", "hardware:ft=off"]
     assert fold_factor_flags(["--seed", "1"]) == ["--seed", "1"]
     with pytest.raises(ValueError, match="maybe"):
         fold_factor_flags(["--realism.ft", "maybe"])
@@ -105,7 +105,7 @@ def test_ft_hysteresis_keeps_a_mark_of_the_episodes_peak():
 
 def test_camera_factor_renders_a_noisy_webcam_frame_with_latency():
     env = ConnectorInsertionEnv("D", image_size=32, seed=0, realism="hardware")
-    assert env.webcam is not None and env.realism.camera.mm_per_px(224) == pytest.approx(1.25, abs=0.05)
+    assert env.webcam is not None and env.realism.camera.mm_per_px(224) == pytest.approx(1.14, abs=0.03)  # 0.5 m; notes: 1.1-1.4
     assert env.realism.camera.mm_per_px(32) == pytest.approx(env.realism.camera.mm_per_px(224), rel=0.05)
     obs, _ = env.reset(seed=0)
     assert obs["image"].shape == (32, 32)
@@ -147,7 +147,7 @@ def test_operator_factor_sets_the_persons_perception_and_refuses_a_wrench_readin
     env = ConnectorInsertionEnv("D", image_size=32, realism="hardware")
     assert default_demonstrator(env.realism) == "human-like-2"
     person = make_demonstrator("human-like-2", env)
-    assert person.config.lag_steps == 4 and person.config.bias_lateral == pytest.approx(0.5e-3)
+    assert person.config.lag_steps == 4 and person.config.bias_lateral == pytest.approx(env.realism.operator.bias_lateral)
     assert person.config.tremor > 0 and not person.config.yaw_from_corners
     with pytest.raises(ValueError, match="reads the F/T wrench"):
         make_demonstrator("human-like-1", env)

@@ -14,7 +14,7 @@ from connector_bc.training.trainer import TrainingInterrupted, train_run
 @pytest.fixture(scope="module")
 def tiny_store(tmp_path_factory):
     out = tmp_path_factory.mktemp("data") / "tiny.zarr"
-    rc = main(["collect", "--connector", "D", "--demos", "3", "--val", "1", "--test", "2", "--image-size", "32",
+    rc = main(["collect", "--realism", "ideal", "--connector", "D", "--demos", "3", "--val", "1", "--test", "2", "--image-size", "32",
                "--out", str(out), "--seed", "0"])
     assert rc == 0
     return out
@@ -130,17 +130,17 @@ def test_collect_takes_the_image_size_from_a_preset(tmp_path):
     from connector_bc.data.store import DemoStore
 
     out = tmp_path / "p.zarr"
-    assert main(["collect", "--connector", "D", "--demos", "1", "--val", "1", "--test", "1", "--preset", "tiny",
+    assert main(["collect", "--realism", "ideal", "--connector", "D", "--demos", "1", "--val", "1", "--test", "1", "--preset", "tiny",
                  "--out", str(out)]) == 0
     assert DemoStore.open(out).image_size == (32, 32)
-    assert main(["collect", "--connector", "D", "--demos", "1", "--preset", "tiny", "--image-size", "64",
+    assert main(["collect", "--realism", "ideal", "--connector", "D", "--demos", "1", "--preset", "tiny", "--image-size", "64",
                  "--out", str(tmp_path / "q.zarr")]) == 2
 
 
 @pytest.fixture(scope="module")
 def other_store(tmp_path_factory):
     out = tmp_path_factory.mktemp("data") / "other.zarr"
-    assert main(["collect", "--connector", "D", "--demos", "2", "--val", "1", "--test", "1", "--image-size", "32",
+    assert main(["collect", "--realism", "ideal", "--connector", "D", "--demos", "2", "--val", "1", "--test", "1", "--image-size", "32",
                  "--out", str(out), "--seed", "5"]) == 0
     return out
 
@@ -174,7 +174,7 @@ def test_a_users_own_connector_runs_end_to_end_from_the_embedded_spec(tmp_path):
     spec_file = tmp_path / "my.toml"
     spec_file.write_text(text.replace('name = "D"', 'name = "E_x"'))
     store, run = tmp_path / "e.zarr", tmp_path / "run"
-    assert main(["collect", "--connector", str(spec_file), "--setup", "positioning", "--demos", "1", "--val", "1",
+    assert main(["collect", "--realism", "ideal", "--connector", str(spec_file), "--setup", "positioning", "--demos", "1", "--val", "1",
                  "--test", "1", "--preset", "tiny", "--out", str(store)]) == 0
     spec_file.unlink()  # the run must not need the file any more
     assert main(["train", "--data", str(store), "--out", str(run), "--preset", "tiny", "--trials", "1",

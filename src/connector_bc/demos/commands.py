@@ -36,9 +36,10 @@ class CollectArgs:
     """--teleop expert: which scripted demonstrator (demos/demonstrators.py): human-like-1 or
     human-like-2. Default: human-like-1 under ideal, human-like-2 when the profile's operator factor is
     on (human-like-1 reads the wrench, which a SpaceMouse user never feels)."""
-    realism: str = "ideal"
-    """Realism profile of the twin (sim/realism.py): ideal | hardware, with --realism.FACTOR on|off
-    for one factor. Recorded in the store; `evaluate` uses it by default."""
+    realism: str = "hardware"
+    """Realism profile of the twin (sim/realism.py): hardware (the cell's sensing and a person's
+    demos) | ideal (exact physics), with --realism.FACTOR on|off for one factor. Recorded in the
+    store; `evaluate` uses it by default."""
     """Who drives: the scripted human-like expert, a SpaceMouse or the keyboard (both need a display)."""
     image_size: int | None = None
     """Camera image side, px; default: the --preset's input size, else 96 (the cpu preset)."""
@@ -118,7 +119,7 @@ def make_expert(env: Any, seed: int, demonstrator: str | None = None):
 def _open_store(args: CollectArgs, planner_cfg, spec: Any, setup: str):
     from connector_bc.connectors import spec_attrs
     from connector_bc.data.store import DemoStore
-    from connector_bc.sim.realism import realism_attrs, resolve_realism
+    from connector_bc.sim.realism import realism_attrs, realism_from_attrs, resolve_realism
     from connector_bc.demos.planner import PlannerConfig, plan_start_poses
 
     if args.out.exists():
@@ -129,10 +130,14 @@ def _open_store(args: CollectArgs, planner_cfg, spec: Any, setup: str):
         attrs = store.attrs
         mismatch = [
             f"{name}: store has {attrs.get(name)!r}, asked for {value!r}"
-            for name, value in (("connector", spec.name), ("image_size", [args.image_size] * 2), ("setup", setup),
-                                ("realism", args.realism))
-            if attrs.get(name, "ideal" if name == "realism" else None) != value
+            for name, value in (("connector", spec.name), ("image_size", [args.image_size] * 2), ("setup", setup))
+            if attrs.get(name) != value
         ]
+        # By values: a profile spelled the same may hold other values after a recalibration.
+        stored, asked = realism_from_attrs(attrs), resolve_realism(args.realism)
+        if stored.values_id != asked.values_id:
+            mismatch.append(f"realism: store has {stored.values_id} ({attrs.get('realism', 'ideal')!r}), "
+                            f"asked for {asked.values_id} ({args.realism!r})")
         if planner_cfg is not None and saved is not None and PlannerConfig.from_dict(saved) != planner_cfg:
             mismatch.append(f"planner: store has {saved}, asked for {planner_cfg.to_dict()}")
         if mismatch:

@@ -27,7 +27,7 @@ class EvaluateArgs:
     realism: str | None = None
     """Realism profile of the twin (sim/realism.py): ideal | hardware, with --realism.FACTOR on|off
     for one factor. Default: a trained run's own profile (the one its dataset was collected under),
-    else ideal."""
+    else hardware."""
     other_realism: bool = False
     """Evaluate a trained run under another --realism than its own (a domain shift; the result
     records it)."""
@@ -65,6 +65,7 @@ def evaluate(argv: list[str], prog: str) -> int:
     from connector_bc.evaluation.controllers import controller_factory
     from connector_bc.evaluation.report import print_table
     from connector_bc.evaluation.runner import evaluate_controller, random_start_poses
+    from connector_bc.sim.realism import COMMAND_REALISM
 
     if args.trials < 1:
         raise SystemExit(f"{prog}: --trials = {args.trials}: must be >= 1")
@@ -96,8 +97,8 @@ def evaluate(argv: list[str], prog: str) -> int:
     if recorder is not None:
         factory = recorder.wrap_factory(factory, args.policy)
     result = evaluate_controller(factory, spec, setup, poses, image_size=image_size, seed=seed,
-                                 video_dir=args.video_dir, label=args.policy, realism=args.realism,
-                                 workers=args.workers, threads=args.threads)
+                                 video_dir=args.video_dir, label=args.policy,
+                                 realism=args.realism or COMMAND_REALISM, workers=args.workers, threads=args.threads)
     if recorder is not None:
         recorder.outcomes(args.policy, result["episodes"])
         print(recorder.close())

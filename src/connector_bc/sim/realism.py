@@ -23,6 +23,13 @@ run, and is part of every study cell's key, so that no ``ideal`` store is ever r
 **Free values.** Where a source gives a range, the value below is the one chosen inside it, and
 the range is in the table. Calibration (issue 14, Fig. 3 and Fig. 4 of the paper) may move a free
 value only inside its range; docs/results/realism/ records what it chose.
+
+**Frozen** (issue 14, calibration round 2). The first values (F/T σ 1.2 N, webcam at 0.55 m,
+operator bias 0.5 mm and 1.5°) gave k = 10 16.7 % on the car door (paper 96.7 %). Every free value
+that makes the task harder was then moved to the least noisy end of its range (bold in the tables);
+k = 10 rose to 43.3 %, still far below the paper, and the calibration stopped at the edge of the
+range, as the issue asks. Changing a value here changes every ``hardware`` cell's key
+(experiments/cells.py keys a profile by its values), so no cell of other values is reused.
 """
 
 from __future__ import annotations
@@ -43,24 +50,24 @@ class FTFactor:
 
     | value | default | source |
     |---|---|---|
-    | ``noise_force`` σ | 1.2 N (free: 0.9-1.75) | UR5e datasheet: force precision 3.5 N (2nd-hand quote); read as a ±2σ-±3σ band |
-    | ``noise_torque`` σ | 0.07 N·m (free: 0.05-0.1) | datasheet: torque precision 0.2 N·m, the same reading |
+    | ``noise_force`` σ | **0.9 N** (free: 0.9-1.75; calibrated) | UR5e datasheet: force precision 3.5 N (2nd-hand quote); read as a ±2σ-±3σ band |
+    | ``noise_torque`` σ | **0.05 N·m** (free: 0.05-0.1; calibrated) | datasheet: torque precision 0.2 N·m, the same reading |
     | ``drift_force`` | 0.013 N/s σ per axis | a user saw Fz drift 0.07 -> 4.09 N in ~5 min at rest (Universal_Robots_ROS_Driver issue 633) |
     | ``drift_torque`` | 0.0007 N·m/s | the force drift scaled by the torque/force precision ratio (no torque figure) |
     | ``hysteresis`` | 0.03 of the episode's peak, per axis | after an 80 N push the reading does not return to zero (driver issue 670); no magnitude given, chosen |
-    | ``tare_force``, ``tare_torque`` σ | 1.2 N, 0.07 N·m | tare from one reading: its error is one noise sample; accuracy 4.0 N / 0.3 N·m bounds it |
+    | ``tare_force``, ``tare_torque`` σ | 0.9 N, 0.05 N·m (follow the noise) | tare from one reading: its error is one noise sample; accuracy 4.0 N / 0.3 N·m bounds it |
 
     The controller's own 500 Hz loop keeps the ideal sensor: only the observation changes.
     """
 
     enabled: bool = False
-    noise_force: float = 1.2
-    noise_torque: float = 0.07
+    noise_force: float = 0.9
+    noise_torque: float = 0.05
     drift_force: float = 0.013
     drift_torque: float = 0.0007
     hysteresis: float = 0.03
-    tare_force: float = 1.2
-    tare_torque: float = 0.07
+    tare_force: float = 0.9
+    tare_torque: float = 0.05
 
 
 @dataclass(frozen=True)
@@ -69,10 +76,10 @@ class CameraFactor:
 
     | value | default | source |
     |---|---|---|
-    | ``distance`` | 0.55 m (free: 0.5-0.6) | REALISM_NOTES: "0.5-0.6 m from the socket" (the issue's reading of the paper's cell) |
+    | ``distance`` | **0.5 m** (free: 0.5-0.6; calibrated) | REALISM_NOTES: "0.5-0.6 m from the socket" (the issue's reading of the paper's cell) |
     | ``fovy`` | 28.6° | C270: 48.8 × 28.6° for 16:9 (2nd-hand); VGA keeps the sensor's height |
     | ``frame`` | 640 × 480 | VGA, the paper's webcam mode |
-    | ``crop`` | auto: 480 × image_size / 224 px | the centre square a user cuts before resizing. The paper squares the full frame height (480 px, 0.58 mm per native px) into 224 px: ~1.25 mm per px, inside the notes' 1.1-1.4. A smaller input (the ``cpu`` preset's 96 px) is a compute reduction, not a coarser camera: it cuts a proportionally smaller square (206 px at 96) and keeps the paper's mm per px. A number fixes the crop |
+    | ``crop`` | auto: 480 × image_size / 224 px | the centre square a user cuts before resizing. The paper squares the full frame height (480 px, 0.53 mm per native px at 0.5 m) into 224 px: ~1.14 mm per px (1.25 at 0.55 m), inside the notes' 1.1-1.4. A smaller input (the ``cpu`` preset's 96 px) is a compute reduction, not a coarser camera: it cuts a proportionally smaller square (206 px at 96) and keeps the paper's mm per px. A number fixes the crop |
     | ``elevation`` | 45° | the ideal camera's, so only resolution and noise change |
     | ``read_noise`` σ | 2.0 DN | no public figure (REALISM_NOTES): a shot-plus-read model, chosen and stated |
     | ``shot_noise`` | 0.25 DN² per DN | variance of the shot noise per grey level, chosen and stated |
@@ -95,7 +102,7 @@ class CameraFactor:
     """
 
     enabled: bool = False
-    distance: float = 0.55
+    distance: float = 0.5
     fovy: float = 28.6
     frame_width: int = 640
     frame_height: int = 480
@@ -189,10 +196,10 @@ class OperatorFactor:
 
     | value | default | source |
     |---|---|---|
-    | ``bias_lateral`` σ per episode | 0.5 mm (free: 0.15-1.0) | eye acuity ~1 arcmin = 0.15 mm at 0.5 m; through a webcam ~1 mm (REALISM_NOTES) |
-    | ``jitter_lateral`` σ per step | 0.1 mm | chosen, a fifth of the bias |
-    | ``bias_yaw`` σ | 1.5° (free: 1-2) | the issue's "about 1-2°" |
-    | ``jitter_yaw`` σ | 0.3° | chosen, a fifth of the bias |
+    | ``bias_lateral`` σ per episode | **0.15 mm** (free: 0.15-1.0; calibrated) | eye acuity ~1 arcmin = 0.15 mm at 0.5 m; through a webcam ~1 mm (REALISM_NOTES) |
+    | ``jitter_lateral`` σ per step | 0.03 mm | chosen, a fifth of the bias |
+    | ``bias_yaw`` σ | **1.0°** (free: 1-2; calibrated) | the issue's "about 1-2°" |
+    | ``jitter_yaw`` σ | 0.2° | chosen, a fifth of the bias |
     | ``lag_steps`` | 4 (200 ms) | simple visual reaction 190-250 ms |
     | ``tremor`` | 0.03 of full deflection at 7 Hz | physiological tremor peaks at 6-12 Hz (mode ~7 Hz), 40-50 µm of hand motion; the puck's travel is ~1-2 mm, so a few percent |
 
@@ -201,10 +208,12 @@ class OperatorFactor:
     """
 
     enabled: bool = False
-    bias_lateral: float = 0.5e-3
-    jitter_lateral: float = 0.1e-3
-    bias_yaw: float = math.radians(1.5)
-    jitter_yaw: float = math.radians(0.3)
+    bias_lateral: float = 0.15e-3
+    jitter_lateral: float = 0.03e-3
+    # 1.0° and 0.2° written as the calibration round ran them (rad, 4 digits): a cell is keyed by
+    # its values, and these are the values the frozen profile's cells were measured with.
+    bias_yaw: float = 0.01745
+    jitter_yaw: float = 0.0035
     lag_steps: int = 4
     tremor: float = 0.03
     tremor_hz: float = 7.0
@@ -275,6 +284,11 @@ PROFILES: dict[str, RealismProfile] = {"ideal": RealismProfile(), "hardware": _h
 """The registry of realism profiles."""
 
 DEFAULT_REALISM = "ideal"
+"""The library's default (the env, ``evaluate_controller``): exact physics, for tests and debugging."""
+
+COMMAND_REALISM = "hardware"
+"""The default of the user's commands (``collect``, ``evaluate`` of a scripted policy, the
+quickstart): the twin as the cell behaves (issue 14). ``--realism ideal`` brings back exact physics."""
 
 
 def _fmt(value: Any) -> str:
@@ -353,7 +367,7 @@ def fold_factor_flags(argv: list[str]) -> list[str]:
         i += 1
     if base is None and not switches:
         return out
-    text = base or DEFAULT_REALISM
+    text = base or COMMAND_REALISM  # a factor flag alone switches a factor of the commands' default
     if switches:
         text += ("," if ":" in text else ":") + ",".join(switches)
     resolve_realism(text)  # fail here, with the flag's own words
@@ -385,5 +399,5 @@ def check_same_realism(asked: RealismProfile, trained: RealismProfile, where: st
 
 
 __all__ = ["CameraFactor", "ControllerFactor", "DEFAULT_REALISM", "FACTORS", "FTFactor", "OperatorFactor",
-           "PROFILES", "PartsFactor", "RealismProfile", "check_same_realism", "fold_factor_flags", "realism_attrs",
+           "COMMAND_REALISM", "PROFILES", "PartsFactor", "RealismProfile", "check_same_realism", "fold_factor_flags", "realism_attrs",
            "realism_from_attrs", "resolve_realism"]
