@@ -162,6 +162,7 @@ class ACTNetwork(nn.Module):
         self.latent_proj = nn.Linear(a.latent_dim, d)
         self.token_pos = nn.Parameter(torch.randn(2, d) * 0.02)  # z and wrench tokens
         self.image_tokens = image_tokens
+        self.feature_dim = 2 * d  # forward_with_features: wrench token + mean image token
         self.encoder = _encoder(d, a, a.encoder_layers)
         dec_layer = nn.TransformerDecoderLayer(d, a.heads, a.dim_feedforward, a.dropout, batch_first=True)
         self.decoder = nn.TransformerDecoder(dec_layer, a.decoder_layers, norm=nn.LayerNorm(d))
@@ -211,11 +212,16 @@ class ACTNetwork(nn.Module):
 
     # ------------------------------------------------------------------ contract
 
-    def forward(self, images: torch.Tensor, wrench: torch.Tensor) -> torch.Tensor:
-        """The chunk at z = 0: (B, k, H, W), (B, k, 6) -> (B, h, 6)."""
+    def forward_with_features(self, images: torch.Tensor, wrench: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(the chunk at z = 0 (B, h, 6), x (B, 2d)): x is the wrench token beside the mean image
+        token, the observation summary the CVAE encoder reads too."""
         w, img = self._observation(images, wrench)
         z = torch.zeros(images.shape[0], self.config.act.latent_dim, device=images.device, dtype=images.dtype)
-        return self._decode(z, w, img)
+        return self._decode(z, w, img), torch.cat([w[:, 0], img.mean(1)], dim=1)
+
+    def forward(self, images: torch.Tensor, wrench: torch.Tensor) -> torch.Tensor:
+        """The chunk at z = 0: (B, k, H, W), (B, k, 6) -> (B, h, 6)."""
+        return self.forward_with_features(images, wrench)[0]
 
     def training_loss(self, images: torch.Tensor, wrench: torch.Tensor, target: torch.Tensor,
                       action_mask: torch.Tensor | None) -> tuple[torch.Tensor, dict[str, float]]:

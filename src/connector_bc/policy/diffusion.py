@@ -269,10 +269,14 @@ class DiffusionNetwork(nn.Module):
 
     # ------------------------------------------------------------------ contract
 
+    def forward_with_features(self, images: torch.Tensor, wrench: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(the DDIM-sampled chunk (B, h, 6), its conditioning features (B, F)) from one pass."""
+        cond = self.observation_features(images, wrench)
+        return self.sample(cond, self._inference_generator(cond.device)), cond
+
     def forward(self, images: torch.Tensor, wrench: torch.Tensor) -> torch.Tensor:
         """A DDIM-sampled chunk: (B, k, H, W), (B, k, 6) -> (B, h, 6)."""
-        cond = self.observation_features(images, wrench)
-        return self.sample(cond, self._inference_generator(cond.device))
+        return self.forward_with_features(images, wrench)[0]
 
     def training_loss(self, images: torch.Tensor, wrench: torch.Tensor, target: torch.Tensor,
                       action_mask: torch.Tensor | None) -> tuple[torch.Tensor, dict[str, float]]:

@@ -10,8 +10,11 @@ history axis is the oldest step, index k - 1 the current one.
 Policy kinds (``PolicyConfig.kind``, ``train --policy``), one network class each in
 :data:`POLICY_NETWORKS`, all with the same contract: ``forward(images, wrench) -> (B, h, 6)`` (the
 inference chunk), ``training_loss(images, wrench, target, action_mask) -> (loss, metrics)``,
-``validation_loss(...)`` (the MSE of the inference chunk: comparable across kinds) and
-``reset_sampling()`` (called at every episode start).
+``validation_loss(...)`` (the MSE of the inference chunk: comparable across kinds),
+``reset_sampling()`` (called at every episode start) and ``forward_with_features(images, wrench) ->
+(chunk (B, h, 6), x (B, feature_dim))``: the same chunk as ``forward`` together with the feature vector
+the kind computes on the way (bc, diffusion: the concatenated vision and sensor features; act: the
+wrench token and the mean image token). A residual policy (connector_bc.finetune) reads x.
 
 | kind        | network                                        | module                              |
 |-------------|------------------------------------------------|-------------------------------------|
@@ -112,10 +115,17 @@ class PolicyNetwork(nn.Module):
         self.feature_dim = self.vision.out_features + self.sensor.out_features
         self.head = build_action_head(config.head, self.feature_dim, config.horizon, ACTION_DIM)
 
-    def forward(self, images: torch.Tensor, wrench: torch.Tensor) -> torch.Tensor:
+    def observation_features(self, images: torch.Tensor, wrench: torch.Tensor) -> torch.Tensor:
         # images: (B, k, H, W), wrench: (B, k, 6), both z-normalised
-        x = torch.cat([self.vision(images), self.sensor(wrench)], dim=1)  # (B, F)
-        return self.head(x)  # (B, h, 6)
+        return torch.cat([self.vision(images), self.sensor(wrench)], dim=1)  # x: (B, F)
+
+    def forward_with_features(self, images: torch.Tensor, wrench: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(chunk (B, h, 6), x (B, F)) from one pass."""
+        x = self.observation_features(images, wrench)
+        return self.head(x), x
+
+    def forward(self, images: torch.Tensor, wrench: torch.Tensor) -> torch.Tensor:
+        return self.forward_with_features(images, wrench)[0]  # (B, h, 6)
 
     def training_loss(self, images: torch.Tensor, wrench: torch.Tensor, target: torch.Tensor,
                       action_mask: torch.Tensor | None) -> tuple[torch.Tensor, dict[str, float]]:

@@ -121,6 +121,13 @@ class BCPolicy(nn.Module):
         return self._run(self._images[None], self._wrench[None])[0].cpu().numpy().astype(np.float32)
 
     @torch.inference_mode()
+    def plan_with_features(self) -> tuple[np.ndarray, np.ndarray]:
+        """The unclipped chunk (h, 6) and the network's feature vector x (F,) for the current
+        history, from one forward pass (``forward_with_features``; a residual policy reads x)."""
+        chunk, x = self._run(self._images[None], self._wrench[None], with_features=True)
+        return chunk[0].cpu().numpy().astype(np.float32), x[0].cpu().numpy().astype(np.float32)
+
+    @torch.inference_mode()
     def predict_action_chunk(self, obs_history: dict) -> np.ndarray:
         """The unclipped chunk (h, 6) for a raw history ``{"image": uint8 (k, H, W), "wrench": (k, 6)}``,
         oldest first (also batched: (B, k, ...) -> (B, h, 6)). Does not touch the rollout history."""
@@ -178,12 +185,13 @@ class BCPolicy(nn.Module):
             raise CheckpointError(f"{directory}: normalization statistics are invalid: {err}") from err
         return cls(config, norm, network).to(device)
 
-    def _run(self, images: torch.Tensor, wrench: torch.Tensor) -> torch.Tensor:
-        """The network in eval mode (restoring the caller's mode): (B, k, H, W), (B, k, 6) -> (B, h, 6)."""
+    def _run(self, images: torch.Tensor, wrench: torch.Tensor, with_features: bool = False):
+        """The network in eval mode (restoring the caller's mode): (B, k, H, W), (B, k, 6) -> (B, h, 6),
+        or with ``with_features`` the pair (chunk (B, h, 6), x (B, F))."""
         was_training = self.network.training
         self.network.eval()
         try:
-            return self.network(images, wrench)
+            return self.network.forward_with_features(images, wrench) if with_features else self.network(images, wrench)
         finally:
             self.network.train(was_training)
 
