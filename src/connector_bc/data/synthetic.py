@@ -39,10 +39,14 @@ def write_synthetic_store(
     image_size: int = 32,
     steps: tuple[int, int] = (20, 40),
     seed: int = 0,
+    attrs: dict | None = None,
 ) -> DemoStore:
-    """A valid store with ``n_train`` + ``n_val`` episodes of ``steps[0] <= T < steps[1]`` steps."""
+    """A valid store with ``n_train`` + ``n_val`` episodes of ``steps[0] <= T < steps[1]`` steps.
+    ``attrs``: the store's attributes (default connector ``synthetic``, setup ``none``); e.g. a real
+    connector's spec attrs, setup and realism, for a run that the twin must be able to load."""
     rng = np.random.default_rng(seed)
-    store = DemoStore.create(path, image_size=(image_size, image_size), attrs={"connector": "synthetic", "setup": "none"})
+    attrs = {"connector": "synthetic", "setup": "none"} if attrs is None else attrs
+    store = DemoStore.create(path, image_size=(image_size, image_size), attrs=attrs)
     poses = {"train": rng.uniform(-1e-3, 1e-3, (n_train, 4)), "val": rng.uniform(-1e-3, 1e-3, (n_val, 4)), "test": np.zeros((3, 4))}
     store.set_start_poses(poses, {"synthetic": True, "seed": seed})
     splits = ["train"] * n_train + ["val"] * n_val

@@ -53,6 +53,11 @@ class EvaluateArgs:
     """torch CPU threads for the policy. 1 by default: the simulator shares the cores, and beside
     one training job on 2 cores, 100 trials took 9 min 15 s on torch's default (2 threads) and 34 s
     on 1 thread."""
+    residual: str = "auto"
+    """A trained run's residual RL correction (`connector-bc finetune-rl`, docs/finetune.md): auto
+    (RUN/residual when the run has one: the run is evaluated as it was last trained), none (the BC
+    policy alone), or a PATH to a residual directory. BC + residual go through the same run loop and
+    limits; the result JSON names the residual it used."""
     workers: int = 1
     """Run the trials in this many processes (spawned), each with its own env and a --threads
     policy; the per-trial results equal those of 1 worker (evaluation/parallel.py). Not with
@@ -84,7 +89,7 @@ def evaluate(argv: list[str], prog: str) -> int:
         return _evaluate_runs(args, prog)
     spec = load_connector(args.connector or "car_door")
     setup = args.setup or default_setup(spec.name)
-    factory = controller_factory(args.policy, setup)
+    factory = controller_factory(args.policy, setup, args.residual)
     image_size = args.image_size or getattr(factory, "image_size", None) or 64
     if args.workers > 1:
         from connector_bc.evaluation.parallel import ControllerRecipe
@@ -149,13 +154,14 @@ def _evaluate_runs(args: EvaluateArgs, prog: str) -> int:
     result = evaluate_runs(Path(args.policy), args.trials, args.seed, args.video_dir, spec=spec,
                            execution=ExecutionConfig.parse(args.execute), realism=args.realism,
                            other_realism=args.other_realism, wrap=None if recorder is None else recorder.wrap,
-                           workers=args.workers, threads=args.threads)
+                           workers=args.workers, threads=args.threads, residual=args.residual)
     if recorder is not None:
         for run in result["per_seed"]:
             recorder.outcomes(Path(run["run"]).name, run["episodes"])
         print(recorder.close())
     shift = " (domain shift: another profile than the run's)" if result["realism_shift"] else ""
-    print_run_table(result, f"evaluate {args.policy}: {args.trials} trials per seed ({result['poses']}), "
+    residual = " + residual" if any(result["residuals"]) else ""
+    print_run_table(result, f"evaluate {args.policy}{residual}: {args.trials} trials per seed ({result['poses']}), "
                             f"realism {result['realism']}{shift}")
     if args.video_dir:
         console().print(f"videos: {args.video_dir}")

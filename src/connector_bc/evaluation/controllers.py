@@ -40,9 +40,13 @@ def _tuned_stride(setup: str) -> Callable[[ConnectorSpec], Controller]:
     return factory
 
 
-def controller_factory(policy: str, setup: str = "positioning") -> Callable[[ConnectorSpec], Controller]:
+def controller_factory(policy: str, setup: str = "positioning",
+                       residual: str | None = None) -> Callable[[ConnectorSpec], Controller]:
     """A factory ``spec -> Controller``; ``setup`` picks a tuned baseline's config. Unknown names
-    list the known ones."""
+    list the known ones. ``residual`` (a trained run only): auto | none | PATH, as ``evaluate
+    --residual`` (finetune/residual.py); the factory's ``residual`` attribute is the directory used."""
+    if residual not in (None, "auto", "none") and not Path(policy).exists():
+        raise ValueError(f"--residual {residual}: only for a trained run, not --policy {policy}")
     if policy == "stride-tuned":
         return _tuned_stride(setup)
     if policy in _NAMED:
@@ -50,14 +54,18 @@ def controller_factory(policy: str, setup: str = "positioning") -> Callable[[Con
         cls = getattr(importlib.import_module(module), attr)
         return lambda spec: cls(spec)
     if Path(policy).exists():
+        from connector_bc.finetune.residual import resolve_residual, run_controller
         from connector_bc.policy.runtime import load_policy
 
         loaded = load_policy(Path(policy))
+        residual_path = resolve_residual(policy, residual)
+        controller = run_controller(loaded, policy, None, residual_path)
 
         def factory(spec: ConnectorSpec) -> Controller:
-            return loaded
+            return controller
 
         factory.image_size = loaded.config.image_size  # the camera size the policy was trained on
+        factory.residual = residual_path
         return factory
     raise ValueError(f"--policy {policy!r}: not a known policy or an existing path; known: "
                      f"{', '.join(known_policies())}")

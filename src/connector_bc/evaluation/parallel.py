@@ -44,15 +44,18 @@ class ControllerRecipe:
     """Picks a tuned baseline's config."""
     execution: Any = None
     """A trained run's ``policy.execution.ExecutionConfig`` (None: receding horizon)."""
+    residual: str = "none"
+    """A trained run's ``--residual`` (finetune/residual.py): none, auto or a PATH."""
 
     def __call__(self, spec: ConnectorSpec) -> Controller:
         from connector_bc.evaluation.controllers import controller_factory, is_run_path
 
         if is_run_path(self.policy):
-            from connector_bc.policy.execution import with_execution
+            from connector_bc.finetune.residual import resolve_residual, run_controller
             from connector_bc.policy.runtime import load_policy
 
-            return with_execution(load_policy(Path(self.policy)), self.execution)
+            run = Path(self.policy)
+            return run_controller(load_policy(run), run, self.execution, resolve_residual(run, self.residual))
         return controller_factory(self.policy, self.setup)(spec)
 
 

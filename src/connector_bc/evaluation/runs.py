@@ -34,27 +34,43 @@ def run_dataset(run: Path):
     return DemoStore.open(path, mode="r"), record
 
 
+def run_twin(run: Path, record: dict[str, Any] | None = None):
+    """(connector spec, setup, realism profile) of the twin a run was trained for: those of its
+    dataset, from ``RUN/dataset.json`` (``record``: that file's content, when read already)."""
+    from connector_bc.connectors import spec_from_attrs
+    from connector_bc.sim.realism import realism_from_attrs
+
+    path = Path(run) / DATASET_FILE
+    if record is None:
+        if not path.is_file():
+            raise FileNotFoundError(f"{run}: not a training run (no {DATASET_FILE})")
+        record = json.loads(path.read_text())
+    attrs = record["attrs"]
+    return spec_from_attrs(attrs, str(path)), attrs.get("setup", "car_door"), realism_from_attrs(attrs)
+
+
 def evaluate_run(run: Path, trials: int, seed: int | None = None, video_dir: Path | None = None,
                  progress: bool = True, spec=None, execution=None, realism=None,
-                 other_realism: bool = False, wrap=None, workers: int = 1, threads: int = 1) -> dict[str, Any]:
+                 other_realism: bool = False, wrap=None, workers: int = 1, threads: int = 1,
+                 residual: str | None = None) -> dict[str, Any]:
     """``spec``: evaluate on this connector instead of the one embedded in the run (the caller
     checked that it is meant). ``execution``: an ExecutionConfig (None: the paper's receding horizon).
     ``realism``: a profile or spec (None: the one the run's dataset was collected under); another
     one than the run's needs ``other_realism`` and is recorded as a domain shift.
     ``wrap(controller, run_name)``: wraps the controller (evaluate --rerun logs every step).
     ``workers`` > 1: the trials in that many processes, each loading the run itself with ``threads``
-    torch threads (runner.evaluate_controller); the per-trial results are those of one worker."""
-    from connector_bc.connectors import spec_from_attrs
+    torch threads (runner.evaluate_controller); the per-trial results are those of one worker.
+    ``residual``: ``auto`` (RUN/residual when the run has one), ``none`` / None (BC alone) or a PATH
+    (finetune/residual.py); BC + residual run through the same loop, and the result names it."""
     from connector_bc.evaluation.runner import evaluate_controller, random_start_poses
     from connector_bc.policy.runtime import load_policy
-    from connector_bc.sim.realism import check_same_realism, realism_from_attrs, resolve_realism
+    from connector_bc.sim.realism import check_same_realism, resolve_realism
 
     store, record = run_dataset(run)
-    trained_realism = realism_from_attrs(record["attrs"])
+    trained_spec, setup, trained_realism = run_twin(run, record)
     asked = trained_realism if realism is None else resolve_realism(realism)
     shifted = check_same_realism(asked, trained_realism, str(run), other_realism)
-    spec = spec or spec_from_attrs(record["attrs"], f"{run}/{DATASET_FILE}")
-    setup = record["attrs"].get("setup", "car_door")
+    spec = spec or trained_spec
     if seed is None:
         poses = store.start_poses()["test"]
         if len(poses) < trials:
@@ -63,10 +79,11 @@ def evaluate_run(run: Path, trials: int, seed: int | None = None, video_dir: Pat
         poses, pose_source = poses[:trials], "dataset test poses"
     else:
         poses, pose_source = random_start_poses(spec, trials, seed), f"fresh poses, seed {seed}"
-    from connector_bc.policy.execution import with_execution
+    from connector_bc.finetune.residual import resolve_residual, run_controller
 
     policy = load_policy(run)
-    controller = with_execution(policy, execution)
+    residual_path = resolve_residual(run, residual)
+    controller = run_controller(policy, run, execution, residual_path)
     if wrap is not None:
         controller = wrap(controller, Path(run).name)
     make_controller = lambda s: controller  # noqa: E731
@@ -75,7 +92,8 @@ def evaluate_run(run: Path, trials: int, seed: int | None = None, video_dir: Pat
             raise ValueError(f"--workers {workers}: --rerun needs --workers 1")
         from connector_bc.evaluation.parallel import ControllerRecipe
 
-        make_controller = ControllerRecipe(str(run), setup, execution)
+        make_controller = ControllerRecipe(str(run), setup, execution,
+                                           residual="none" if residual_path is None else str(residual_path))
     result = evaluate_controller(make_controller, spec, setup, poses, image_size=policy.config.image_size,
                                  seed=0 if seed is None else seed, video_dir=video_dir, progress=progress,
                                  label=Path(run).name, realism=asked, workers=workers, threads=threads)
@@ -86,7 +104,8 @@ def evaluate_run(run: Path, trials: int, seed: int | None = None, video_dir: Pat
     mean_bc = result["mean_steps_success"]
     result["time_ratio_vs_demonstrations"] = None if mean_bc is None else mean_bc / float(np.mean(demo_steps))
     return {"run": str(run), "connector": spec.name, "setup": setup, "poses": pose_source,
-            "execution": "first" if execution is None else execution.label(), **result}
+            "execution": "first" if execution is None else execution.label(),
+            "residual": None if residual_path is None else str(residual_path), **result}
 
 
 def aggregate(per_seed: list[dict[str, Any]]) -> dict[str, Any]:
@@ -117,14 +136,20 @@ def aggregate(per_seed: list[dict[str, Any]]) -> dict[str, Any]:
 
 def evaluate_runs(path: Path, trials: int, seed: int | None = None, video_dir: Path | None = None,
                   progress: bool = True, spec=None, execution=None, realism=None,
-                  other_realism: bool = False, wrap=None, workers: int = 1, threads: int = 1) -> dict[str, Any]:
+                  other_realism: bool = False, wrap=None, workers: int = 1, threads: int = 1,
+                  residual: str | None = None) -> dict[str, Any]:
+    """Every seed run of ``path`` (:func:`evaluate_run` each); ``residual`` auto picks each seed's own."""
     runs = seed_runs(path)
+    if len(runs) > 1 and residual not in (None, "auto", "none"):
+        raise ValueError(f"--residual {residual}: {path} holds {len(runs)} seed runs, each with its own residual "
+                         "(RUN/seedS/residual); pass --residual auto or none")
     per_seed = []
     for run in runs:
         vdir = None if video_dir is None else Path(video_dir) / (run.name if len(runs) > 1 else "")
         per_seed.append(evaluate_run(run, trials, seed, vdir, progress, spec=spec, execution=execution,
                                      realism=realism, other_realism=other_realism, wrap=wrap,
-                                     workers=workers, threads=threads))
+                                     workers=workers, threads=threads, residual=residual))
     return {"policy": str(path), "connector": per_seed[0]["connector"], "setup": per_seed[0]["setup"],
             "poses": per_seed[0]["poses"], "realism": per_seed[0]["realism"], "execution": per_seed[0]["execution"],
-            "realism_shift": any(r["realism_shift"] for r in per_seed), **aggregate(per_seed), "per_seed": per_seed}
+            "realism_shift": any(r["realism_shift"] for r in per_seed), "residuals": [r["residual"] for r in per_seed],
+            **aggregate(per_seed), "per_seed": per_seed}

@@ -93,6 +93,13 @@ def config_from_dict(data: dict) -> PolicyConfig:
     return _from_dict(PolicyConfig, data, "")
 
 
+def dataclass_from_dict(cls: type, data: object, where: str = ""):
+    """Strictly rebuild any config dataclass from JSON, as a checkpoint's config is rebuilt: an
+    unknown or missing key, or a value ``__post_init__`` refuses, is a :class:`CheckpointError`
+    naming ``where`` + the key (e.g. ``config.scale``)."""
+    return _from_dict(cls, data, where)
+
+
 def read_checkpoint(directory: str | Path) -> tuple[PolicyConfig, dict, dict[str, torch.Tensor]]:
     """Read and validate a checkpoint: (config, normalisation stats dict, tensors)."""
     from safetensors import SafetensorError
@@ -177,6 +184,7 @@ __all__ = [
     "CheckpointError",
     "check_state_dict",
     "config_from_dict",
+    "dataclass_from_dict",
     "load_network",
     "read_checkpoint",
     "resolve_checkpoint",

@@ -55,6 +55,10 @@ class RunArgs:
     measured a worst step of 334 ms in torch on a loaded machine, 8.7 ms in onnxruntime)."""
     warmup_steps: int = 50
     """Inferences timed before the first trial; a p99 above half the deadline prints a warning."""
+    residual: str = "auto"
+    """A trained run's residual RL correction (docs/finetune.md): auto (RUN/residual when the run has
+    one), none (the BC policy alone) or a PATH. It runs in torch, in the same loop with the same limits;
+    the clamp applies to BC + residual."""
 
 
 @dataclass
@@ -178,12 +182,18 @@ def run(argv: list[str], prog: str) -> int:
         print(f"{prog}: {args.out / 'runlog.zarr'} exists; choose another --out", file=sys.stderr)
         return 2
     spec = load_connector(args.connector)
-    factory = controller_factory(args.policy)
+    factory = controller_factory(args.policy, residual=args.residual)
     controller = factory(spec)
     image_size = getattr(factory, "image_size", None) or args.camera.image_size
+    residual = getattr(factory, "residual", None)
+    if residual is not None:
+        print(f"residual: {residual} (BC + residual; --residual none runs the BC policy alone)")
     if args.runtime == "onnx":
         if getattr(factory, "image_size", None) is None:
             raise ValueError(f"--runtime onnx: --policy {args.policy} is not a trained run (nothing to run in onnxruntime)")
+        if residual is not None:
+            raise ValueError(f"--runtime onnx: {residual} is a residual, which runs in torch only; pass "
+                             "--runtime torch, or --residual none for the BC policy alone in onnxruntime")
         from connector_bc.policy.export import load_onnx_policy
 
         controller = load_onnx_policy(args.policy)
@@ -199,6 +209,7 @@ def run(argv: list[str], prog: str) -> int:
         args.out.mkdir(parents=True, exist_ok=True)
         log = RunLog(args.out / "runlog.zarr", image_size,
                      attrs={"connector": spec.name, "setup": args.setup, "policy": args.policy, "seed": args.seed,
+                            "residual": None if residual is None else str(residual),
                             "robot": {k: v for k, v in dataclasses.asdict(config).items() if k != "robot_ip"}})
         for i, pose in enumerate(poses):
             buffer = EpisodeBuffer()
@@ -230,7 +241,7 @@ def run(argv: list[str], prog: str) -> int:
     finally:
         robot.close()
     summary = {"policy": args.policy, "connector": spec.name, "setup": args.setup, "seed": args.seed,
-               "image_size": image_size, "device": "ur", **summarise(episodes), "stops": stops, "episodes": episodes}
+               "image_size": image_size, "device": "ur", "residual": None if residual is None else str(residual), **summarise(episodes), "stops": stops, "episodes": episodes}
     (args.out / "result.json").write_text(json.dumps(summary, indent=2))
     print(f"{summary['successes']}/{summary['trials']} inserted; log {args.out / 'runlog.zarr'}, "
           f"summary {args.out / 'result.json'}")

@@ -1,0 +1,26 @@
+"""``connector-bc finetune-rl`` (finetune/train.py)."""
+
+from __future__ import annotations
+
+import tyro
+
+from connector_bc.finetune.train import FinetuneConfig
+
+
+def finetune_rl(argv: list[str], prog: str) -> int:
+    cfg = tyro.cli(FinetuneConfig, args=argv, prog=prog)
+    from connector_bc.evaluation.report import console
+    from connector_bc.finetune.train import FinetuneInterrupted, finetune
+
+    try:
+        summaries = finetune(cfg)
+    except FinetuneInterrupted as stop:
+        console().print(f"[yellow]{stop}[/yellow]")
+        return 130
+    for s in summaries:
+        rate = s["episodes"]["success_last_100"]
+        rate_text = "-" if rate is None else f"{100 * rate:.0f} %"
+        console().print(f"{s['run']}: residual {s['residual']} after {s['env_steps']} env steps, {s['seconds']:.0f} s; "
+                        f"training success over the last 100 episodes {rate_text} (stochastic; evaluate with "
+                        f"`connector-bc evaluate --policy {s['run']}`)")
+    return 0
