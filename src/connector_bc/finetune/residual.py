@@ -200,21 +200,10 @@ def save_residual(directory: str | Path, config: ResidualConfig, network, meta: 
 
 def load_residual(directory: str | Path) -> ResidualPolicy:
     """Rebuild the network from ``config.json`` and load ``model.safetensors`` (no pickle)."""
-    from safetensors import SafetensorError
-    from safetensors.torch import load_file
+    from connector_bc.policy.checkpoint import (CheckpointError, check_state_dict, dataclass_from_dict, load_weights,
+                                                read_config_doc)
 
-    from connector_bc.policy.checkpoint import (CONFIG_FILE, WEIGHTS_FILE, CheckpointError, check_state_dict,
-                                                dataclass_from_dict, file_sha256)
-
-    directory = Path(directory)
-    config_path, weights = directory / CONFIG_FILE, directory / WEIGHTS_FILE
-    for path in (config_path, weights):
-        if not path.is_file():
-            raise CheckpointError(f"{path} not found: a residual is a directory with {CONFIG_FILE} and {WEIGHTS_FILE}")
-    try:
-        doc = json.loads(config_path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as err:
-        raise CheckpointError(f"{config_path} is corrupted (not valid JSON: {err})") from err
+    config_path, weights, doc = read_config_doc(directory, "a residual")
     if not isinstance(doc, dict) or doc.get("kind") != "residual":
         raise CheckpointError(f"{config_path}: kind = {doc.get('kind') if isinstance(doc, dict) else None!r}, "
                               "expected 'residual' (is this a BC checkpoint?)")
@@ -225,12 +214,7 @@ def load_residual(directory: str | Path) -> ResidualPolicy:
         config = dataclass_from_dict(ResidualConfig, doc.get("config"))
     except CheckpointError as err:
         raise CheckpointError(f"{config_path}: {err}") from None
-    if file_sha256(weights) != doc.get("weights_sha256"):
-        raise CheckpointError(f"{weights} is corrupted: its SHA-256 does not match {CONFIG_FILE}")
-    try:
-        tensors = load_file(str(weights))
-    except (SafetensorError, OSError, ValueError) as err:
-        raise CheckpointError(f"{weights} is corrupted or not a safetensors file: {err}") from err
+    tensors = load_weights(weights, doc.get("weights_sha256"))
     network = build_network(config)
     try:
         check_state_dict(network, tensors)

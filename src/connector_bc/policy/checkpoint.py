@@ -100,20 +100,36 @@ def dataclass_from_dict(cls: type, data: object, where: str = ""):
     return _from_dict(cls, data, where)
 
 
-def read_checkpoint(directory: str | Path) -> tuple[PolicyConfig, dict, dict[str, torch.Tensor]]:
-    """Read and validate a checkpoint: (config, normalisation stats dict, tensors)."""
-    from safetensors import SafetensorError
-    from safetensors.torch import load_file
-
+def read_config_doc(directory: str | Path, what: str = "a checkpoint") -> tuple[Path, Path, object]:
+    """(the config.json path, the weights path, config.json parsed) of a checkpoint-like directory
+    (``what``: how a missing file names it); a missing file or invalid JSON is a CheckpointError."""
     directory = Path(directory)
     config_path, weights = directory / CONFIG_FILE, directory / WEIGHTS_FILE
     for path in (config_path, weights):
         if not path.is_file():
-            raise CheckpointError(f"{path} not found: a checkpoint is a directory with {CONFIG_FILE} and {WEIGHTS_FILE}")
+            raise CheckpointError(f"{path} not found: {what} is a directory with {CONFIG_FILE} and {WEIGHTS_FILE}")
     try:
-        doc = json.loads(config_path.read_text())
+        return config_path, weights, json.loads(config_path.read_text())
     except (json.JSONDecodeError, UnicodeDecodeError) as err:
         raise CheckpointError(f"{config_path} is corrupted (not valid JSON: {err})") from err
+
+
+def load_weights(weights: Path, sha256: object) -> dict[str, torch.Tensor]:
+    """The tensors of a weights file whose SHA-256 must be ``sha256`` (what config.json records)."""
+    from safetensors import SafetensorError
+    from safetensors.torch import load_file
+
+    if file_sha256(weights) != sha256:
+        raise CheckpointError(f"{weights} is corrupted: its SHA-256 does not match {CONFIG_FILE}")
+    try:
+        return load_file(str(weights))
+    except (SafetensorError, OSError, ValueError) as err:
+        raise CheckpointError(f"{weights} is corrupted or not a safetensors file: {err}") from err
+
+
+def read_checkpoint(directory: str | Path) -> tuple[PolicyConfig, dict, dict[str, torch.Tensor]]:
+    """Read and validate a checkpoint: (config, normalisation stats dict, tensors)."""
+    config_path, weights, doc = read_config_doc(directory)
     if not isinstance(doc, dict) or doc.get("format_version") != FORMAT_VERSION:
         found = doc.get("format_version") if isinstance(doc, dict) else None
         raise CheckpointError(f"{config_path}: format_version {found!r}, this code reads {FORMAT_VERSION}")
@@ -121,13 +137,7 @@ def read_checkpoint(directory: str | Path) -> tuple[PolicyConfig, dict, dict[str
         if key not in doc:
             raise CheckpointError(f"{config_path}: key {key!r} is missing")
     config = config_from_dict(doc["config"])
-    if file_sha256(weights) != doc["weights_sha256"]:
-        raise CheckpointError(f"{weights} is corrupted: its SHA-256 does not match {CONFIG_FILE}")
-    try:
-        tensors = load_file(str(weights))
-    except (SafetensorError, OSError, ValueError) as err:
-        raise CheckpointError(f"{weights} is corrupted or not a safetensors file: {err}") from err
-    return config, doc["normalization"], tensors
+    return config, doc["normalization"], load_weights(weights, doc["weights_sha256"])
 
 
 def check_state_dict(network: PolicyNetwork, tensors: dict[str, torch.Tensor]) -> None:
@@ -186,6 +196,8 @@ __all__ = [
     "config_from_dict",
     "dataclass_from_dict",
     "load_network",
+    "load_weights",
+    "read_config_doc",
     "read_checkpoint",
     "resolve_checkpoint",
     "save_checkpoint",
