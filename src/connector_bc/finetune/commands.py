@@ -19,8 +19,8 @@ def finetune_rl(argv: list[str], prog: str) -> int:
         return 130
     for s in summaries:
         rate = s["episodes"]["success_last_100"]
-        rate_text = "-" if rate is None else f"{100 * rate:.0f} %"
+        rate_text = "no training episode finished" if rate is None else \
+            f"training success over the last 100 episodes {100 * rate:.0f} % (stochastic)"
         console().print(f"{s['run']}: residual {s['residual']} after {s['env_steps']} env steps, {s['seconds']:.0f} s; "
-                        f"training success over the last 100 episodes {rate_text} (stochastic; evaluate with "
-                        f"`connector-bc evaluate --policy {s['run']}`)")
+                        f"{rate_text}; evaluate it with `connector-bc evaluate --policy {s['run']}`")
     return 0

@@ -79,13 +79,19 @@ class FinetuneConfig:
     n_steps: int = 512
     """Steps per process per PPO iteration (the rollout length)."""
     batch_size: int = 64
+    """PPO minibatch size (env steps)."""
     n_epochs: int = 10
     """PPO epochs over each rollout."""
     gamma: float = 0.99
+    """Discount factor, also the gamma of the shaping term's potential."""
     gae_lambda: float = 0.95
+    """GAE lambda."""
     clip_range: float = 0.2
+    """PPO's clipping of the probability ratio."""
     ent_coef: float = 0.0
+    """Entropy bonus weight."""
     seed: int = 0
+    """Seed of PPO (torch, the action noise) and of the twin processes' start poses."""
     checkpoint_every: int = 10_000
     """Env steps between checkpoints (taken at the next PPO iteration boundary)."""
     threads: int = 1
@@ -253,7 +259,7 @@ def _trim_episodes(train_dir: Path, upto: int) -> None:
 def _check_settings(path: Path, saved: dict[str, Any], now: dict[str, Any]) -> None:
     from connector_bc.training.trainer import ResumeMismatch
 
-    for section in ("finetune", "base"):
+    for section in ("finetune", "base", "twin"):
         for key, value in saved[section].items():
             if section == "finetune" and key in RESUMABLE:
                 continue
@@ -329,8 +335,8 @@ def finetune_run(cfg: FinetuneConfig, run: Path, out: Path) -> dict[str, Any]:
 
     found = checkpoints(train_dir)
     done = json.loads((found[-1] / "state.json").read_text())["env_steps"] if found else 0
-    if done >= cfg.steps and (out / CONFIG_FILE).is_file():
-        return json.loads((train_dir / "summary.json").read_text())
+    if done >= cfg.steps and (out / CONFIG_FILE).is_file() and (train_dir / "summary.json").is_file():
+        return json.loads((train_dir / "summary.json").read_text())  # done: a larger --steps extends it
     _trim_episodes(train_dir, done)
     seed = segment_seed(cfg.seed, done)
     recipe = EnvRecipe(str(run), config, cfg.progress_weight, cfg.gamma, cfg.max_steps, cfg.threads)
