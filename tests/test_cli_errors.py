@@ -57,3 +57,25 @@ def test_ctrl_c_outside_the_batch_loop_is_one_line_and_exit_130(monkeypatch, cap
     monkeypatch.setattr(data_commands, "dataset", interrupted)
     assert main(["dataset", "info", "x"]) == 130
     assert "interrupted" in _one_line(capsys)
+
+
+def test_the_entry_point_turns_an_ignored_sigint_and_sigterm_into_an_interrupt():
+    """A background job (`cmd &` in a script) starts with SIGINT ignored; `kill -INT` and `kill`
+    must still stop it the way Ctrl-C does, saving what it has."""
+    import subprocess
+    import sys
+
+    code = """
+import os, signal
+signal.signal(signal.SIGINT, signal.SIG_IGN)
+from connector_bc import cli
+cli._interrupt_on_signals()
+for sig in (signal.SIGINT, signal.SIGTERM):
+    try:
+        os.kill(os.getpid(), sig)
+        signal.pause() if hasattr(signal, "pause") else None
+    except KeyboardInterrupt:
+        print("interrupted", sig.name)
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert out.stdout.split("\n")[:2] == ["interrupted SIGINT", "interrupted SIGTERM"], out.stderr[-2000:]

@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import importlib
 import os
+import signal
 import sys
+import threading
 
 DEBUG_ENV = "CONNECTOR_BC_DEBUG"
 
@@ -51,7 +53,23 @@ def _user_errors() -> tuple[type[BaseException], ...]:
     return (ValueError, FileNotFoundError, FileExistsError, NotADirectoryError, StoreError)
 
 
+def _interrupt_on_signals() -> None:
+    """A job started with ``&`` from a script ignores SIGINT (POSIX), and SIGTERM ends Python
+    without its cleanup. Both become ``KeyboardInterrupt`` here, so that ``kill -INT`` or ``kill`` of
+    a background train, collect or finetune-rl saves what it has, as Ctrl-C does."""
+
+    def terminate(signum, frame):
+        raise KeyboardInterrupt(signal.Signals(signum).name)
+
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
+        signal.signal(signal.SIGTERM, terminate)
+
+
 def main(argv: list[str] | None = None) -> int:
+    if argv is None and threading.current_thread() is threading.main_thread():
+        _interrupt_on_signals()  # the console entry point only: never inside a caller's process
     argv = list(sys.argv[1:] if argv is None else argv)
     debug = os.environ.get(DEBUG_ENV) == "1" or "--debug" in argv
     argv = [a for a in argv if a != "--debug"]

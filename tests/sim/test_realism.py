@@ -172,7 +172,9 @@ def test_a_store_and_a_run_record_their_profile_and_evaluate_refuses_another(tmp
     assert not (tmp_path / "no.zarr").exists()
     assert main(["train", "--data", str(store), "--out", str(run), "--preset", "tiny", "--trials", "0",
                  "--no-progress"]) == 0
-    assert json.loads((run / "dataset.json").read_text())["attrs"]["realism"] == "hardware:parts=off"
+    recorded = json.loads((run / "dataset.json").read_text())["attrs"]
+    assert recorded["realism"] == "hardware:parts=off"
+    assert recorded["realism_profile"]["parts"]["enabled"] is False  # every value, not only the name
     out = tmp_path / "eval.json"
     assert main(["evaluate", "--policy", str(run), "--trials", "1", "--json", str(out)]) == 0
     result = json.loads(out.read_text())

@@ -46,7 +46,21 @@ def run_twin(run: Path, record: dict[str, Any] | None = None):
             raise FileNotFoundError(f"{run}: not a training run (no {DATASET_FILE})")
         record = json.loads(path.read_text())
     attrs = record["attrs"]
+    if "realism_profile" not in attrs and attrs.get("realism", "ideal") != "ideal":
+        attrs = {**attrs, **_store_profile(record)}
     return spec_from_attrs(attrs, str(path)), attrs.get("setup", "car_door"), realism_from_attrs(attrs)
+
+
+def _store_profile(record: dict[str, Any]) -> dict[str, Any]:
+    """The full profile values from the run's store: runs recorded before their dataset.json kept
+    them hold only the profile's name, which means other values once its defaults move."""
+    import zarr
+
+    try:
+        attrs = dict(zarr.open_group(record["path"], mode="r").attrs)
+    except (FileNotFoundError, KeyError, ValueError):
+        return {}
+    return {"realism_profile": attrs["realism_profile"]} if "realism_profile" in attrs else {}
 
 
 def evaluate_run(run: Path, trials: int, seed: int | None = None, video_dir: Path | None = None,

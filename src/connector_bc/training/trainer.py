@@ -46,8 +46,9 @@ def dataset_record(store) -> dict[str, Any]:
         "episodes": int(len(ends)),
         "splits": {s: store.split_indices(s).tolist() for s in ("train", "val")},
         "image_size": list(store.image_size),
-        "attrs": {k: v for k, v in store.attrs.items() if isinstance(v, str | int | float | bool)},
-    }
+        "attrs": {k: v for k, v in store.attrs.items()
+                  if isinstance(v, str | int | float | bool) or k == "realism_profile"},
+    }  # realism_profile: every value, since a profile's name alone means today's defaults
 
 
 class ResumeMismatch(ValueError):
