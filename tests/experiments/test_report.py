@@ -118,3 +118,18 @@ def test_a_flat_demos_curve_does_not_hold_and_says_why():
     groups = {m: {"n": 3, "median_sr": 100.0} for m in (100, 200, 300)}
     claim = _claim_demos(paper_values(), groups)
     assert claim.verdict == "does not hold" and "flat" in claim.detail and "nan" not in claim.detail
+
+
+def test_the_demonstrator_note_compares_each_cell_with_its_profiles_default():
+    from connector_bc.experiments.report import demonstrator_note
+
+    def cell(demonstrator, realism=None):
+        data = {"demonstrator": demonstrator} | ({"realism": realism} if realism else {})
+        return {"config": {"data": data}}
+
+    manifest = {"entries": [{"key": "a"}, {"key": "b"}, {"key": "c"}]}
+    fine = {"a": cell("human-like-1"), "b": cell("human-like-2", "hardware")}
+    assert demonstrator_note(manifest, fine) == ""  # each is its profile's default
+    odd = {**fine, "c": cell("human-like-2")}
+    assert "1 of 3 cells came from datasets of demonstrator human-like-2, not their profile's default human-like-1" \
+        in demonstrator_note(manifest, odd)

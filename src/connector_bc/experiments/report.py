@@ -731,18 +731,22 @@ def _markdown(rep: StudyReport, paper: Mapping[str, Any]) -> str:
 
 
 def demonstrator_note(manifest: Mapping[str, Any], results: Mapping[str, Any]) -> str:
-    """A line when a study's cells came from a demonstrator other than the default ('' when not),
-    so that results of two demonstrators are never read as one."""
-    from connector_bc.demos.demonstrators import DEFAULT_DEMONSTRATOR
+    """A line when a study's cells came from a demonstrator other than their profile's default ('' when
+    not), so that results of two demonstrators are never read as one. The default depends on the
+    cell's profile (``human-like-2`` when the operator factor is on)."""
+    from connector_bc.demos.demonstrators import default_demonstrator
     from connector_bc.experiments.cells import cell_demonstrator
+    from connector_bc.sim.realism import resolve_realism
 
     done = [results[e["key"]] for e in manifest["entries"] if e["key"] in results]
-    versions = Counter(cell_demonstrator(r) for r in done)
-    versions.pop(DEFAULT_DEMONSTRATOR, None)
-    if not versions:
+    versions = Counter((cell_demonstrator(r), default_demonstrator(resolve_realism(r["config"]["data"].get("realism"))))
+                       for r in done)
+    odd = {pair: n for pair, n in versions.items() if pair[0] != pair[1]}
+    if not odd:
         return ""
-    parts = [f"{n} of {len(done)} cells came from datasets of demonstrator {v}" for v, n in versions.items()]
-    return "; ".join(parts) + f", not the default {DEFAULT_DEMONSTRATOR} (demos/demonstrators.py)."
+    parts = [f"{n} of {len(done)} cells came from datasets of demonstrator {v}, not their profile's default {d}"
+             for (v, d), n in odd.items()]
+    return "; ".join(parts) + " (demos/demonstrators.py)."
 
 
 def images_note(manifest: Mapping[str, Any], results: Mapping[str, Any]) -> str:
