@@ -18,8 +18,7 @@ import argparse
 import json
 from pathlib import Path
 
-import zarr
-
+from connector_bc.data.store import DemoStore
 from connector_bc.experiments.cells import Paths, cell_from_config, stable_hash, write_json_atomic
 from connector_bc.sim.realism import realism_from_attrs, resolve_realism
 
@@ -39,20 +38,19 @@ def rekey(paths: Paths, dry_run: bool) -> list[tuple[str, str, str]]:
             rows.append((old, "", "current"))
             continue
         data = result["config"]["data"]
-        if "realism_values" in data and data["realism_values"] != resolve_realism(cell.data.realism).values_id:
+        today = resolve_realism(cell.data.realism).values_id
+        if "realism_values" in data and data["realism_values"] != today:
             # Keyed by values already, and its spec means other values today (the defaults moved).
-            rows.append((old, "", f"kept: made with {data['realism_values']}, {data['realism']!r} is "
-                                  f"{resolve_realism(cell.data.realism).values_id} today"))
+            rows.append((old, "", f"kept: made with {data['realism_values']}, {data['realism']!r} is {today} today"))
             continue
         if "realism_values" not in data and data.get("realism", "ideal") != "ideal":
             store = paths.datasets / f"{_old_dataset_name(data)}.zarr"
             if not store.exists():
                 rows.append((old, "", f"kept: no store {store.name} to read its profile from"))
                 continue
-            collected = realism_from_attrs(dict(zarr.open_group(str(store), mode="r").attrs))
-            if collected.values_id != resolve_realism(data["realism"]).values_id:
-                rows.append((old, "", f"kept: collected as {collected.values_id}, "
-                                      f"{data['realism']!r} is {resolve_realism(data['realism']).values_id} today"))
+            collected = realism_from_attrs(DemoStore.open(store, mode="r").attrs)
+            if collected.values_id != today:
+                rows.append((old, "", f"kept: collected as {collected.values_id}, {data['realism']!r} is {today} today"))
                 continue
             if not dry_run:
                 for suffix in (".zarr", ".json"):

@@ -54,11 +54,11 @@ def run_twin(run: Path, record: dict[str, Any] | None = None):
 def _store_profile(record: dict[str, Any]) -> dict[str, Any]:
     """The full profile values from the run's store: runs recorded before their dataset.json kept
     them hold only the profile's name, which means other values once its defaults move."""
-    import zarr
+    from connector_bc.data.store import DemoStore, StoreError
 
     try:
-        attrs = dict(zarr.open_group(record["path"], mode="r").attrs)
-    except (FileNotFoundError, KeyError, ValueError):
+        attrs = DemoStore.open(record["path"], mode="r").attrs
+    except (StoreError, KeyError):
         return {}
     return {"realism_profile": attrs["realism_profile"]} if "realism_profile" in attrs else {}
 
