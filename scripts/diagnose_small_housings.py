@@ -8,6 +8,9 @@ Each subcommand writes one JSON under --out and prints a table:
                                  failure, the lateral and yaw error while it pushed and stalled
     probe RUN                    linear probe of the features: R² and RMSE of the relative pose
     execution RUN --modes ...    success per chunk-execution mode (receding, chunk:N, ensemble)
+    contact-yaw CONNECTOR...     no policy: a privileged lateral alignment reaches the mouth with the
+                                 yaw aimed a fixed error beside the truth, then pushes with the yaw
+                                 held on that aim or let go (tz = 0); success per error and mode
 
     MUJOCO_GL=egl .venv/bin/python scripts/diagnose_small_housings.py demos runs/.../D.zarr --out docs/results/table4/diagnosis
 """
@@ -132,6 +135,7 @@ def _rollouts(run: Path, trials: int, execution: str = "receding") -> list[dict]
             poses = np.stack([p for _, p in trace])
             in_mouth = -poses[:, 2] > 0  # below the mouth plane
             pushing = actions[:, 2] > 0.05
+            contact = pushing & (poses[:, 2] < AT_MOUTH)  # pushing with the tip at the mouth or in it
             episodes.append({
                 "success": bool(result.success), "failure": result.failure, "steps": int(result.steps),
                 "backoffs": len(backoff_stats(actions, poses)["backoffs"]),
@@ -141,6 +145,9 @@ def _rollouts(run: Path, trials: int, execution: str = "receding") -> list[dict]
                 "median_lateral_last50_mm": float(np.median(np.hypot(poses[-50:, 0], poses[-50:, 1])) * 1e3),
                 "median_yaw_last50_deg": float(np.median(np.abs(np.degrees(poses[-50:, 3])))),
                 "ever_below_mouth": bool(in_mouth.any()),
+                # the yaw torque the policy asks for while it pushes at the mouth (1 = 1 N·m): a
+                # demonstrator that lets go of the twist there asks for the wiggle only
+                "tz_in_contact_mean_abs": float(np.abs(actions[contact, 5]).mean()) if contact.any() else None,
             })
     finally:
         env.close()
@@ -169,6 +176,8 @@ def cmd_failures(args) -> dict:
             "fail_yaw_beyond_tolerance": sum(e["median_yaw_last50_deg"] > yaw_tol for e in fails),
             "fail_backoffs_mean": float(np.mean([e["backoffs"] for e in fails])) if fails else None,
             "success_backoffs_mean": float(np.mean([e["backoffs"] for e in episodes if e["success"]] or [0])),
+            "fail_tz_in_contact_mean_abs": float(np.mean([e["tz_in_contact_mean_abs"] for e in fails
+                                                          if e["tz_in_contact_mean_abs"] is not None] or [np.nan])),
             "episodes": episodes,
         }
         out[str(run)] = summary
@@ -176,7 +185,8 @@ def cmd_failures(args) -> dict:
               f"steps, median) {_f(summary['fail_lateral_last50_mm_median'])} mm vs capture {capture:.2f} mm "
               f"({summary['fail_lateral_beyond_capture']} beyond), yaw {_f(summary['fail_yaw_last50_deg_median'])} deg "
               f"vs ~{yaw_tol:.2f} ({summary['fail_yaw_beyond_tolerance']} beyond); back-offs per failure "
-              f"{_f(summary['fail_backoffs_mean'], 1)}, per success {summary['success_backoffs_mean']:.1f}")
+              f"{_f(summary['fail_backoffs_mean'], 1)}, per success {summary['success_backoffs_mean']:.1f}; |tz| in contact "
+              f"{summary['fail_tz_in_contact_mean_abs']:.3f}")
     return out
 
 
@@ -211,6 +221,55 @@ def cmd_execution(args) -> dict:
     return out
 
 
+def _push_turned(env, pose, yaw_error: float, mode: str) -> tuple[bool, int, float]:
+    """One trial of ``contact-yaw``: (inserted, steps, final yaw error in degrees). ``mode`` is
+    ``hold`` (4 N push, the yaw servo stays on its aim, as the demonstrators did), ``release``
+    (4 N, tz = 0 in contact) or ``release-8N``."""
+    from connector_bc.sim.frames import socket_to_tool_action
+
+    obs, info = env.reset(seed=0, options={"start_pose": pose})
+    contact, push_in = False, 0.8 if mode == "release-8N" else 0.4
+    for t in range(300):
+        dx, dy, dz, dyaw = (float(v) for v in info["privileged"]["relative_pose"])
+        fx, fy = -np.clip(dx / 1.5e-3, -1, 1), -np.clip(dy / 1.5e-3, -1, 1)
+        yaw_t = -float(np.clip((dyaw - yaw_error) / math.radians(1.5), -1, 1))
+        contact = contact or (math.hypot(dx, dy) < 0.2e-3 and abs(dyaw - yaw_error) < math.radians(0.3))
+        if contact:
+            push, fx, fy = push_in, 0.5 * fx, 0.5 * fy
+            yaw_t = yaw_t if mode == "hold" else 0.0
+        else:
+            push = float(np.clip((dz - 1e-3) / 2e-3, -1, 1))
+        obs, _, terminated, truncated, info = env.step(np.clip(socket_to_tool_action((fx, fy), push, yaw_t, dyaw), -1, 1))
+        if terminated or truncated:
+            break
+    return bool(info["is_success"]), t + 1, math.degrees(float(info["privileged"]["relative_pose"][3]))
+
+
+def cmd_contact_yaw(args) -> dict:
+    from connector_bc.connectors import load_connector
+    from connector_bc.evaluation.runner import random_start_poses
+    from connector_bc.sim.env import ConnectorInsertionEnv
+
+    out = {}
+    for name in args.connectors:
+        spec = load_connector(name)
+        env = ConnectorInsertionEnv(spec, "car_door" if name == "car_door" else "positioning", image_size=16,
+                                    realism="ideal")
+        poses = random_start_poses(spec, args.trials, seed=11)
+        out[name] = {}
+        for mode in args.modes.split(","):
+            for error in (float(e) for e in args.errors.split(",")):
+                trials = [_push_turned(env, p, math.radians(error) * (-1) ** i, mode) for i, p in enumerate(poses)]
+                ok = [t for t in trials if t[0]]
+                out[name][f"{mode} {error:g}"] = {
+                    "successes": len(ok), "trials": len(trials),
+                    "mean_steps_success": float(np.mean([t[1] for t in ok])) if ok else None,
+                    "final_abs_yaw_deg": float(np.median([abs(t[2]) for t in trials]))}
+                print(f"{name} {mode:10s} {error:4g}°: {len(ok)}/{len(trials)}", flush=True)
+        env.close()
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", type=Path, default=Path("docs/results/table4/diagnosis"))
@@ -224,11 +283,17 @@ def main(argv: list[str] | None = None) -> int:
         p.add_argument("--trials", type=int, default=30)
         if name == "execution":
             p.add_argument("--modes", default="receding,chunk:3,chunk:5,ensemble")
+    p = sub.add_parser("contact-yaw")
+    p.add_argument("connectors", nargs="+")
+    p.add_argument("--trials", type=int, default=6)
+    p.add_argument("--errors", default="1,1.5,2,3,4", help="yaw errors at the mouth, degrees")
+    p.add_argument("--modes", default="hold,release,release-8N")
     args = parser.parse_args(argv)
     import torch
 
     torch.set_num_threads(1)
-    result = {"demos": cmd_demos, "failures": cmd_failures, "probe": cmd_probe, "execution": cmd_execution}[args.command](args)
+    result = {"demos": cmd_demos, "failures": cmd_failures, "probe": cmd_probe, "execution": cmd_execution,
+              "contact-yaw": cmd_contact_yaw}[args.command](args)
     args.out.mkdir(parents=True, exist_ok=True)
     path = args.out / f"{args.name or args.command}.json"
     path.write_text(json.dumps({"argv": sys.argv, "result": result}, indent=2, default=float) + "\n")

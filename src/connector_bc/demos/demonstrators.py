@@ -4,6 +4,7 @@
 |---|---|---|
 | ``human-like-1`` (default) | ``demos/expert_v1.py`` | the first human-like demonstrator; every committed result but issue 13's "after" cells came from it |
 | ``human-like-2`` | ``demos/expert.py`` | damped crossover-model gains, settles before it pushes, twists then backs off and re-aligns with memory, never reads the wrench, yaw judged from the plug's corners (issue 13) |
+| ``human-like-3`` | ``demos/expert_v1.py`` (``make_releasing_expert``) | human-like-1 that lets go of the twist in contact: the compliant wrist and the chamfer turn the plug, as a person's wrist does (issue 13) |
 
 The name is part of every study dataset's key (``experiments/cells.py``), so datasets of two
 demonstrators never mix. ``human-like-2`` makes demos that look more like a person's, but BC
@@ -18,8 +19,10 @@ DEFAULT_DEMONSTRATOR = "human-like-1"
 DEMONSTRATORS: dict[str, str] = {
     "human-like-1": "connector_bc.demos.expert_v1",
     "human-like-2": "connector_bc.demos.expert",
+    "human-like-3": "connector_bc.demos.expert_v1:make_releasing_expert",
 }
-READS_WRENCH = {"human-like-1"}
+"""name -> ``module`` (its ``make_expert``) or ``module:factory``; a factory takes ``(env, seed)``."""
+READS_WRENCH = {"human-like-1", "human-like-3"}
 """Demonstrators that detect jams from the F/T wrench: refused when the operator factor is on."""
 
 
@@ -31,12 +34,12 @@ def check_demonstrator(name: str) -> str:
 
 def make_demonstrator(name: str, env, seed: int = 0):
     """A Controller (``reset``, ``select_action(obs, info)``) for ``env`` (may be wrapped)."""
-    module = importlib.import_module(DEMONSTRATORS[check_demonstrator(name)])
+    module_name, _, factory = DEMONSTRATORS[check_demonstrator(name)].partition(":")
     realism = getattr(env.unwrapped, "realism", None)
     if name in READS_WRENCH and realism is not None and realism.operator.enabled:
         raise ValueError(f"--demonstrator {name!r} reads the F/T wrench, which a SpaceMouse user never feels; "
                          f"under --realism {realism.spec} (operator factor on) use {', '.join(sorted(set(DEMONSTRATORS) - READS_WRENCH))}")
-    return module.make_expert(env, seed=seed)
+    return getattr(importlib.import_module(module_name), factory or "make_expert")(env, seed=seed)
 
 
 def default_demonstrator(realism) -> str:

@@ -68,8 +68,14 @@ class HumanLikeExpertV1Config:
     jam_steps: int = 10
     jam_progress: float = 0.1e-3
     backoff_steps: int = 8
+    contact_yaw: str = "hold"
+    """In contact: ``hold`` keeps servoing the yaw to the perceived pose (human-like-1); ``release``
+    leaves the twist axis of the puck at rest (only the wiggle), so that the compliant wrist lets the
+    chamfer turn the plug (human-like-3, issue 13)."""
 
     def __post_init__(self) -> None:
+        if self.contact_yaw not in ("hold", "release"):
+            raise ValueError(f"HumanLikeExpertV1Config.contact_yaw = {self.contact_yaw!r}: must be hold or release")
         if not 0 < self.smoothing <= 1:
             raise ValueError(f"HumanLikeExpertV1Config.smoothing = {self.smoothing}: must be in (0, 1]")
         if not 0 < self.max_deflection <= 1:
@@ -151,6 +157,8 @@ class HumanLikeExpertV1:
                 self._backoff, self._stalled, self._best_depth = c.backoff_steps, 0, -np.inf
                 self.jams += 1
             fx, fy = 0.5 * fx, 0.5 * fy
+            if c.contact_yaw == "release":
+                yaw_t = 0.0
         else:
             push = float(np.clip((dz - c.hover) / c.axial_saturation, -1, 1))
 
@@ -175,3 +183,8 @@ def puck_output(c, step: int, dt: float, phase0: float, command: tuple[float, fl
 def make_expert(env, seed: int = 0, config: HumanLikeExpertV1Config | None = None) -> HumanLikeExpertV1:
     """The demonstrator for ``collect --teleop expert``: ``env`` may be wrapped; its spec is used."""
     return HumanLikeExpertV1(env.unwrapped.spec_connector, config=config, seed=seed)
+
+
+def make_releasing_expert(env, seed: int = 0) -> HumanLikeExpertV1:
+    """``human-like-3``: human-like-1 that lets go of the twist in contact (``contact_yaw = release``)."""
+    return make_expert(env, seed=seed, config=HumanLikeExpertV1Config(contact_yaw="release"))
