@@ -21,8 +21,11 @@ def test_key_is_stable_and_depends_only_on_the_config():
     cell = bc_cell(CPU, car_door_108(CPU), 0, history=5, horizon=1)
     # a golden value: changing it silently would orphan every committed cell result. The dataset
     # spec's demonstrator field (issue 13) is left out of the key for the default, human-like-1
-    assert cell.data.demonstrator == "human-like-1" and cell.data.images == 2 and cell.data.realism == "ideal"
-    assert cell.key == stable_hash(cell.config()) == "311340b1c79b7a5f"
+    assert cell.data.demonstrator == "human-like-1" and cell.data.images == 3 and cell.data.realism == "ideal"
+    assert cell.key == stable_hash(cell.config()) == "b0fbe96bacafd701"
+    # format 2 (the aliased ideal camera) keeps its key, and no store of it is reused for format 3
+    aliased = dataclasses.replace(cell, data=dataclasses.replace(cell.data, images=2))
+    assert aliased.key == "311340b1c79b7a5f" and aliased.data.name != cell.data.name
     # the grey-level bug's image format 1 and the ideal profile are left out: old cells keep their keys
     legacy = dataclasses.replace(cell, data=dataclasses.replace(cell.data, images=1))
     assert legacy.key == "e9e1276d8ce04b56"
@@ -32,6 +35,7 @@ def test_key_is_stable_and_depends_only_on_the_config():
     hardware = bc_cell(CPU.with_overrides(realism="hardware"), car_door_108(CPU.with_overrides(realism="hardware")),
                        0, history=5, horizon=1)
     assert hardware.data.realism == "hardware" and hardware.data.demonstrator == "human-like-2"
+    assert hardware.data.images == 2  # the webcam's pipeline did not change with format 3: its cells keep their keys
     assert hardware.key != cell.key and hardware.data.name != cell.data.name
     assert "--realism" in hardware.data.collect_argv(Path("x.zarr"))
     assert bc_cell(CPU, car_door_108(CPU), 0, history=5, horizon=1).key == cell.key

@@ -750,17 +750,27 @@ def demonstrator_note(manifest: Mapping[str, Any], results: Mapping[str, Any]) -
 
 
 def images_note(manifest: Mapping[str, Any], results: Mapping[str, Any]) -> str:
-    """A line when cells were rendered with an older image pipeline than today's ('' when not):
-    format 1 had the grey-level bug of sim/webcam.IMAGE_FORMAT, so those results are stale."""
+    """A line when cells were rendered with an older image pipeline than today's for their profile
+    ('' when not): format 1 had the grey-level bug, format 2 an aliased ideal camera
+    (sim/webcam.IMAGE_FORMAT), so those results are stale."""
     from connector_bc.experiments.cells import cell_images
-    from connector_bc.sim.webcam import IMAGE_FORMAT
+    from connector_bc.sim.realism import resolve_realism
+    from connector_bc.sim.webcam import image_format
+
+    def stale(result: Mapping[str, Any]) -> int | None:
+        profile = resolve_realism(result["config"]["data"].get("realism", "ideal"))
+        found = cell_images(result)
+        return found if found < image_format(profile.camera.enabled) else None
 
     done = [results[e["key"]] for e in manifest["entries"] if e["key"] in results]
-    old = sum(cell_images(r) < IMAGE_FORMAT for r in done)
+    old = [f for f in (stale(r) for r in done) if f is not None]
     if not old:
         return ""
-    return (f"{old} of {len(done)} cells were rendered with image format 1, whose grey conversion wrapped around "
-            f"in uint8 (contrast squeezed 3.4x; fixed after commit 7586d7f, sim/webcam.py): stale, kept for the record.")
+    why = {1: "format 1, whose grey conversion wrapped around in uint8 (contrast squeezed 3.4x; fixed after commit 7586d7f)",
+           2: "format 2, whose ideal camera rendered aliased edges that hide a degree of yaw (fixed after commit de75930)"}
+    parts = [f"{old.count(f)} with {why.get(f, f'format {f}')}" for f in sorted(set(old))]
+    return (f"{len(old)} of {len(done)} cells were rendered with an older image pipeline than today's for their "
+            f"profile (sim/webcam.py): {'; '.join(parts)}. Stale, kept for the record.")
 
 
 def write_report(out: Path, names: Sequence[str] | None = None, report_dir: Path | None = None) -> dict[str, Any]:

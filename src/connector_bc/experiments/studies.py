@@ -77,11 +77,13 @@ def dataset(scale: Scale, connector: str, setup: str, grid: str, val: int, image
             trials: int | None = None) -> DatasetSpec:
     from connector_bc.demos.demonstrators import default_demonstrator
     from connector_bc.sim.realism import resolve_realism
+    from connector_bc.sim.webcam import image_format
 
+    profile = resolve_realism(scale.realism)
     return DatasetSpec(connector=connector, setup=setup, grid=grid, val=val,
                        test=max(scale.test_poses, trials or scale.trials),
                        image_size=image_size or scale.image_size, realism=scale.realism,
-                       demonstrator=default_demonstrator(resolve_realism(scale.realism)))
+                       demonstrator=default_demonstrator(profile), images=image_format(profile.camera.enabled))
 
 
 def car_door_108(scale: Scale, image_size: int | None = None) -> DatasetSpec:

@@ -69,7 +69,7 @@ from connector_bc.sim.force_controller import CartesianForceController, ForceCon
 from connector_bc.sim.ft_sensor import IDEAL_FORCE_NOISE, IDEAL_TORQUE_NOISE, FTSensorModel
 from connector_bc.sim.realism import RealismProfile, resolve_realism
 from connector_bc.sim.scene import SETUPS, TIMESTEP, build_scene
-from connector_bc.sim.webcam import WebcamModel, to_gray
+from connector_bc.sim.webcam import WebcamModel, area_downsample, ideal_render_side, to_gray
 
 CONTROL_HZ = 20
 MAX_STEPS = 300
@@ -204,12 +204,14 @@ class ConnectorInsertionEnv(gym.Env):
                 height, width = self.realism.camera.render_shape(self.image_size)
                 self._renderer = mujoco.Renderer(self.model, height, width)
             else:
-                self._renderer = mujoco.Renderer(self.model, self.image_size, self.image_size)
+                side = ideal_render_side(self.image_size)
+                self._renderer = mujoco.Renderer(self.model, side, side)
         self._renderer.update_scene(self.data, camera="cam")
         rgb = self._renderer.render()
         if self.webcam is not None:
             return self.webcam.frame(rgb)
-        return to_gray(rgb)
+        gray = to_gray(rgb)
+        return gray if gray.shape[0] == self.image_size else area_downsample(gray, self.image_size)
 
     def _observe(self) -> dict[str, np.ndarray]:
         wrench = self.ft_sensor.read(self._contact_wrench_tool(), self._steps / CONTROL_HZ)

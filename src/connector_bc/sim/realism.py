@@ -141,7 +141,7 @@ class CameraFactor:
         """(height, width) that MuJoCo renders."""
         if self.render == "vga":
             return self.frame_height, self.frame_width
-        side = min(self.supersample * image_size, 2048)  # the scene's offscreen buffer (sim/scene.py)
+        side = min(self.supersample * image_size, 2048)  # the scene's offscreen buffer (sim/webcam.OFFSCREEN_SIDE)
         return side, side
 
     def render_fovy(self, image_size: int) -> float:

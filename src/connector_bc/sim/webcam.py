@@ -26,11 +26,40 @@ import numpy as np
 from connector_bc.sim.realism import CameraFactor
 
 
-IMAGE_FORMAT = 2
+IMAGE_FORMAT = 3
 """Version of the image pipeline, part of every study dataset's key (experiments/cells.py).
 1: before the fix below, when ``150 * rgb[..., 1]`` and ``29 * rgb[..., 2]`` were computed in
 uint8 (NumPy 2 keeps an array's dtype when multiplied by a Python int) and wrapped around: grey
-levels were squeezed into 0-73 (a 3.4x loss of contrast) with a non-monotonic sawtooth on top."""
+levels were squeezed into 0-73 (a 3.4x loss of contrast) with a non-monotonic sawtooth on top.
+2: the grey fix. 3: the ideal camera renders at ``IDEAL_SUPERSAMPLE`` x the output size and
+area-filters, as the webcam did from 2 on. The webcam's images did not change, so a profile with
+the camera factor on keeps format 2 (:func:`image_format`)."""
+WEBCAM_IMAGE_FORMAT = 2
+IDEAL_SUPERSAMPLE = 2
+"""An aliased render snaps every edge to whole pixels. At 96 px a 1 degree yaw of D moves its
+corners by under a pixel: a linear probe of raw aliased pixels reads D's yaw to 1.13 degrees RMSE
+(R² 0.85), of 2x supersampled ones to 0.24 (R² 0.99; 4x: 0.22), issue 13, docs/results/table4. A
+lens and a sensor's pixel area filter edges the same way, so the anti-aliased frame is the faithful
+one. It costs 6.1 -> 8.3 ms per ideal step at 96 px (4x: 11.9 ms; one core, measured here)."""
+
+
+def image_format(camera_enabled: bool) -> int:
+    """The image format of a profile's frames: the webcam's, or the ideal camera's."""
+    return WEBCAM_IMAGE_FORMAT if camera_enabled else IMAGE_FORMAT
+
+
+OFFSCREEN_SIDE = 2048
+"""The scene's offscreen buffer (sim/scene.py): the largest side a render may have."""
+
+
+def ideal_render_side(image_size: int) -> int:
+    """The side the ideal camera renders at before :func:`area_downsample`."""
+    return min(IDEAL_SUPERSAMPLE * image_size, OFFSCREEN_SIDE)
+
+
+def area_downsample(gray: np.ndarray, image_size: int) -> np.ndarray:
+    """A supersampled grey render to ``image_size`` square: OpenCV's area filter, a pixel's mean."""
+    return cv2.resize(gray, (image_size, image_size), interpolation=cv2.INTER_AREA)
 
 
 def to_gray(rgb: np.ndarray) -> np.ndarray:
@@ -66,7 +95,7 @@ class WebcamModel:
             square = gray[top:top + crop, left:left + crop]
         else:  # already the crop's field of view, at supersample x the output size
             square = gray
-        return cv2.resize(square, (self.image_size, self.image_size), interpolation=cv2.INTER_AREA)
+        return area_downsample(square, self.image_size)
 
     def expose(self, scene: np.ndarray) -> np.ndarray:
         f = self.factor
