@@ -8,6 +8,9 @@ Each subcommand writes one JSON under --out and prints a table:
                                  failure, the lateral and yaw error while it pushed and stalled
     probe RUN                    linear probe of the features: R² and RMSE of the relative pose
     execution RUN --modes ...    success per chunk-execution mode (receding, chunk:N, ensemble)
+    pixels CONNECTOR...          no policy: ridge regression from raw grey pixels to (dx, dy, dyaw)
+                                 over random poses at the hover height, for an aliased render and
+                                 2x / 4x supersampled ones (is the yaw in the image at all?)
     contact-yaw CONNECTOR...     no policy: a privileged lateral alignment reaches the mouth with the
                                  yaw aimed a fixed error beside the truth, then pushes with the yaw
                                  held on that aim or let go (tz = 0); success per error and mode
@@ -245,6 +248,65 @@ def _push_turned(env, pose, yaw_error: float, mode: str) -> tuple[bool, int, flo
     return bool(info["is_success"]), t + 1, math.degrees(float(info["privileged"]["relative_pose"][3]))
 
 
+def _ridge_r2(x: np.ndarray, y: np.ndarray, train: int) -> tuple[float, float]:
+    """(R², RMSE) on the held-out rows of a dual-form ridge whose alpha is chosen on the last
+    fifth of the training rows."""
+    mean, std = x[:train].mean(0), x[:train].std(0) + 1e-3
+    x = (x - mean) / std
+
+    def fit(rows: int, alpha: float) -> np.ndarray:
+        c = np.linalg.solve(x[:rows] @ x[:rows].T + alpha * np.eye(rows), y[:rows] - y[:rows].mean())
+        return x[:rows].T @ c
+
+    fit_rows = int(0.8 * train)
+    alpha = min(np.logspace(0, 5, 11), key=lambda a: float(
+        ((x[fit_rows:train] @ fit(fit_rows, a) + y[:fit_rows].mean() - y[fit_rows:train]) ** 2).mean()))
+    pred = x[train:] @ fit(train, alpha) + y[:train].mean()
+    test = y[train:]
+    return 1 - float(((pred - test) ** 2).sum() / ((test - test.mean()) ** 2).sum()), float(np.sqrt(((pred - test) ** 2).mean()))
+
+
+def cmd_pixels(args) -> dict:
+    import cv2
+    import mujoco
+
+    from connector_bc.sim.env import ConnectorInsertionEnv
+    from connector_bc.sim.webcam import to_gray
+
+    out = {}
+    for name in args.connectors:
+        env = ConnectorInsertionEnv(name, "car_door" if name == "car_door" else "positioning", image_size=args.size,
+                                    realism="ideal")
+        renderers = {f: mujoco.Renderer(env.model, args.size * f, args.size * f) for f in (1, 2, 4)}
+        rng = np.random.default_rng(0)
+        lateral, yaw = env.spec_connector.tolerance.lateral_range / 2, env.spec_connector.tolerance.yaw_range / 2  # m, rad
+        pixels: dict[int, list[np.ndarray]] = {f: [] for f in renderers}
+        poses = []
+        for i in range(args.poses):
+            pose = [rng.uniform(-lateral, lateral), rng.uniform(-lateral, lateral), 0.0, rng.uniform(-yaw, yaw)]
+            _, info = env.reset(seed=i, options={"start_pose": pose})
+            for f, r in renderers.items():
+                r.update_scene(env.data, camera="cam")
+                gray = to_gray(r.render())
+                pixels[f].append(cv2.resize(gray, (args.size, args.size), interpolation=cv2.INTER_AREA).ravel()
+                                 if f > 1 else gray.ravel())
+            poses.append(np.asarray(info["privileged"]["relative_pose"])[[0, 1, 3]])
+        y, train = np.array(poses), int(0.7 * args.poses)
+        out[name] = {}
+        for f, rows in pixels.items():
+            label = "aliased" if f == 1 else f"supersampled {f}x"
+            x = np.array(rows, dtype=np.float64)
+            fits = {axis: _ridge_r2(x, y[:, j], train) for j, axis in enumerate(("dx", "dy", "dyaw"))}
+            out[name][label] = {a: {"r2": r2, "rmse": rmse * (math.degrees(1) if a == "dyaw" else 1e3)}
+                                for a, (r2, rmse) in fits.items()}
+            print(f"{name} {label:15s} " + " | ".join(f"{a} R² {v['r2']:.2f} RMSE {v['rmse']:.2f}"
+                                                     for a, v in out[name][label].items()), flush=True)
+        for r in renderers.values():
+            r.close()
+        env.close()
+    return out
+
+
 def cmd_contact_yaw(args) -> dict:
     from connector_bc.connectors import load_connector
     from connector_bc.evaluation.runner import random_start_poses
@@ -283,6 +345,10 @@ def main(argv: list[str] | None = None) -> int:
         p.add_argument("--trials", type=int, default=30)
         if name == "execution":
             p.add_argument("--modes", default="receding,chunk:3,chunk:5,ensemble")
+    p = sub.add_parser("pixels")
+    p.add_argument("connectors", nargs="+")
+    p.add_argument("--poses", type=int, default=600)
+    p.add_argument("--size", type=int, default=96)
     p = sub.add_parser("contact-yaw")
     p.add_argument("connectors", nargs="+")
     p.add_argument("--trials", type=int, default=6)
@@ -293,7 +359,7 @@ def main(argv: list[str] | None = None) -> int:
 
     torch.set_num_threads(1)
     result = {"demos": cmd_demos, "failures": cmd_failures, "probe": cmd_probe, "execution": cmd_execution,
-              "contact-yaw": cmd_contact_yaw}[args.command](args)
+              "contact-yaw": cmd_contact_yaw, "pixels": cmd_pixels}[args.command](args)
     args.out.mkdir(parents=True, exist_ok=True)
     path = args.out / f"{args.name or args.command}.json"
     path.write_text(json.dumps({"argv": sys.argv, "result": result}, indent=2, default=float) + "\n")
