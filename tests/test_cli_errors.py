@@ -59,6 +59,26 @@ def test_ctrl_c_outside_the_batch_loop_is_one_line_and_exit_130(monkeypatch, cap
     assert "interrupted" in _one_line(capsys)
 
 
+@pytest.mark.parametrize("exception", ["training", "improve", "finetune"])
+def test_each_commands_saved_interruption_exits_130_with_its_resume_line(monkeypatch, capsys, exception):
+    """train, improve and finetune-rl raise their own Interrupted after saving; cli.main alone
+    prints its message (how to resume) and exits 130."""
+    import connector_bc.data.commands as data_commands
+    from connector_bc.finetune.train import FinetuneInterrupted
+    from connector_bc.improve.loop import ImproveInterrupted
+    from connector_bc.training.trainer import TrainingInterrupted
+
+    kind = {"training": TrainingInterrupted, "improve": ImproveInterrupted, "finetune": FinetuneInterrupted}[exception]
+
+    def interrupted(argv, prog):
+        raise kind("interrupted in epoch 2; resume with: connector-bc train --resume")
+
+    monkeypatch.setattr(data_commands, "dataset", interrupted)
+    assert main(["dataset", "info", "x"]) == 130
+    out = capsys.readouterr()
+    assert "resume with: connector-bc train --resume" in out.out + out.err and "Traceback" not in out.out + out.err
+
+
 def test_the_entry_point_turns_an_ignored_sigint_and_sigterm_into_an_interrupt():
     """A background job (`cmd &` in a script) starts with SIGINT ignored; `kill -INT` and `kill`
     must still stop it the way Ctrl-C does, saving what it has."""

@@ -13,6 +13,8 @@ import signal
 import sys
 import threading
 
+from connector_bc.interrupted import Interrupted
+
 DEBUG_ENV = "CONNECTOR_BC_DEBUG"
 
 # name -> (module, function, one-line help). A group (dataset, robot, study) is itself a function
@@ -87,6 +89,13 @@ def main(argv: list[str] | None = None) -> int:
 
         rest = fold_factor_flags(rest)  # --realism.FACTOR on|off -> one --realism SPEC
         result = func(rest, prog=f"connector-bc {name}")
+    except Interrupted as stop:  # saved; the message says how to resume
+        if debug:
+            raise
+        from connector_bc.evaluation.report import console
+
+        console().print(f"[yellow]{stop}[/yellow]")
+        return 130
     except KeyboardInterrupt:
         if debug:
             raise

@@ -10,13 +10,9 @@ from connector_bc.finetune.train import FinetuneConfig
 def finetune_rl(argv: list[str], prog: str) -> int:
     cfg = tyro.cli(FinetuneConfig, args=argv, prog=prog)
     from connector_bc.evaluation.report import console
-    from connector_bc.finetune.train import FinetuneInterrupted, finetune
+    from connector_bc.finetune.train import finetune
 
-    try:
-        summaries = finetune(cfg)
-    except FinetuneInterrupted as stop:
-        console().print(f"[yellow]{stop}[/yellow]")
-        return 130
+    summaries = finetune(cfg)  # an interruption (FinetuneInterrupted) ends the command in cli.main, exit 130
     for s in summaries:
         rate = s["episodes"]["success_last_100"]
         rate_text = "no training episode finished" if rate is None else \

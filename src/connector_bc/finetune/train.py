@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from connector_bc.finetune.residual import RESIDUAL_DIR, ResidualConfig
+from connector_bc.interrupted import Interrupted
 
 TRAIN_DIR = "train"
 SETTINGS_FILE = "finetune_config.json"
@@ -48,7 +49,7 @@ RESUMABLE = frozenset({"policy", "out", "steps", "progress", "threads", "checkpo
 """Settings a rerun may change: how the run is executed or how long, not what it learns."""
 
 
-class FinetuneInterrupted(Exception):
+class FinetuneInterrupted(Interrupted):
     """Ctrl-C during ``finetune-rl``; the last checkpoint is kept and a rerun continues from it."""
 
 

@@ -9,14 +9,9 @@ from connector_bc.improve.loop import ImproveConfig
 
 def improve(argv: list[str], prog: str) -> int:
     cfg = tyro.cli(ImproveConfig, args=argv, prog=prog)
-    from connector_bc.evaluation.report import console
-    from connector_bc.improve.loop import ImproveInterrupted, improve as run, markdown
+    from connector_bc.improve.loop import improve as run, markdown
 
-    try:
-        tables = run(cfg)
-    except ImproveInterrupted as stop:
-        console().print(f"[yellow]{stop}[/yellow]")
-        return 130
+    tables = run(cfg)  # an interruption (ImproveInterrupted) ends the command in cli.main, exit 130
     for table in tables:
         print(markdown(table))
     print(f"table {cfg.out / 'improve.md'}, figure {cfg.out / 'improve.png'}")

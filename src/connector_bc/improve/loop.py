@@ -43,13 +43,14 @@ from typing import Any, Literal
 import numpy as np
 
 from connector_bc.improve.gate import TwinGateConfig
+from connector_bc.interrupted import Interrupted
 
 STATE_FILE = "improve_config.json"
 ROLLOUTS_FILE = "rollouts.jsonl"
 EVAL_FILE = "evaluation.json"
 
 
-class ImproveInterrupted(Exception):
+class ImproveInterrupted(Interrupted):
     """Ctrl-C during ``improve``; everything committed is kept, ``--resume`` continues."""
 
 

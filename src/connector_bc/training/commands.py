@@ -14,21 +14,17 @@ def train(argv: list[str], prog: str) -> int:
     cfg = tyro.cli(TrainConfig, args=argv, prog=prog)
     from connector_bc.evaluation.report import console, print_run_table
     from connector_bc.evaluation.runs import evaluate_runs
-    from connector_bc.training.trainer import TrainingInterrupted, train_run
+    from connector_bc.training.trainer import train_run
 
     seeds = cfg.seed_list()
     multi = cfg.seeds is not None
     summaries = []
-    try:
-        for seed in seeds:
-            out = cfg.out / f"seed{seed}" if multi else cfg.out
-            summary = train_run(cfg, seed, out)
-            summaries.append(summary)
-            console().print(f"seed {seed}: best epoch {summary['best_epoch']}, val MSE {summary['val_mse']:.5f} "
-                            f"-> {out / 'best'}  (curves: {out / 'loss_curve.png'})")
-    except TrainingInterrupted as stop:
-        console().print(f"[yellow]{stop}[/yellow]")
-        return 130
+    for seed in seeds:  # an interruption (TrainingInterrupted) ends the command in cli.main, exit 130
+        out = cfg.out / f"seed{seed}" if multi else cfg.out
+        summary = train_run(cfg, seed, out)
+        summaries.append(summary)
+        console().print(f"seed {seed}: best epoch {summary['best_epoch']}, val MSE {summary['val_mse']:.5f} "
+                        f"-> {out / 'best'}  (curves: {out / 'loss_curve.png'})")
     if cfg.trials > 0:
         result = evaluate_runs(cfg.out, cfg.trials, progress=cfg.progress)
         result["training"] = summaries

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from connector_bc.interrupted import Interrupted
 from connector_bc.training.config import TrainConfig
 from connector_bc.training.state import load_state, save_state
 
@@ -25,7 +26,7 @@ LOG_FILE = "train_log.jsonl"
 DATASET_FILE = "dataset.json"
 
 
-class TrainingInterrupted(Exception):
+class TrainingInterrupted(Interrupted):
     """Ctrl-C during training; a resumable state was written to OUT/last."""
 
 
