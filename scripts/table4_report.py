@@ -2,8 +2,8 @@
 
     .venv/bin/python scripts/table4_report.py docs/results/studies/cpu > docs/results/table4/table4.md
 
-Rows per (demonstrator, image format): human-like-1 or -2, and images v1 (the grey-level bug) or
-v2 (fixed; sim/webcam.IMAGE_FORMAT). Only `ideal` cells. Rows: A-D in the positioning setup and
+Rows per (demonstrator, image format): human-like-1, -2 or -3, and images v1 (the grey-level
+bug), v2 (fixed) or v3 (the ideal camera anti-aliased; sim/webcam.IMAGE_FORMAT). Only `ideal` cells. Rows: A-D in the positioning setup and
 the car door in its own setup, cpu scale, 108 demos, k = h = 10.
 """
 
@@ -53,7 +53,9 @@ def main(out: str) -> int:
     versions = {("human-like-1", 1): "human-like-1, images v1 (grey bug)",
                 ("human-like-2", 1): "human-like-2, images v1 (grey bug)",
                 ("human-like-1", 2): "human-like-1, images v2 (grey fix)",
-                ("human-like-2", 2): "human-like-2, images v2 (grey fix)"}
+                ("human-like-2", 2): "human-like-2, images v2 (grey fix)",
+                ("human-like-1", 3): "human-like-1, images v3 (anti-aliased)",
+                ("human-like-3", 3): "human-like-3, images v3 (anti-aliased)"}
     for (demonstrator, images), version in versions.items():
         for name in ROWS:
             cells = [r for r in results if r["config"]["data"]["connector"] == name
