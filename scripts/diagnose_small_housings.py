@@ -228,21 +228,12 @@ def _push_turned(env, pose, yaw_error: float, mode: str) -> tuple[bool, int, flo
     """One trial of ``contact-yaw``: (inserted, steps, final yaw error in degrees). ``mode`` is
     ``hold`` (4 N push, the yaw servo stays on its aim, as the demonstrators did), ``release``
     (4 N, tz = 0 in contact) or ``release-8N``."""
-    from connector_bc.sim.frames import socket_to_tool_action
+    from connector_bc.sim.scripted import TurnedPushController
 
+    controller = TurnedPushController(yaw_error, release=mode != "hold", push=0.8 if mode == "release-8N" else 0.4)
     obs, info = env.reset(seed=0, options={"start_pose": pose})
-    contact, push_in = False, 0.8 if mode == "release-8N" else 0.4
     for t in range(300):
-        dx, dy, dz, dyaw = (float(v) for v in info["privileged"]["relative_pose"])
-        fx, fy = -np.clip(dx / 1.5e-3, -1, 1), -np.clip(dy / 1.5e-3, -1, 1)
-        yaw_t = -float(np.clip((dyaw - yaw_error) / math.radians(1.5), -1, 1))
-        contact = contact or (math.hypot(dx, dy) < 0.2e-3 and abs(dyaw - yaw_error) < math.radians(0.3))
-        if contact:
-            push, fx, fy = push_in, 0.5 * fx, 0.5 * fy
-            yaw_t = yaw_t if mode == "hold" else 0.0
-        else:
-            push = float(np.clip((dz - 1e-3) / 2e-3, -1, 1))
-        obs, _, terminated, truncated, info = env.step(np.clip(socket_to_tool_action((fx, fy), push, yaw_t, dyaw), -1, 1))
+        obs, _, terminated, truncated, info = env.step(controller.select_action(obs, info))
         if terminated or truncated:
             break
     return bool(info["is_success"]), t + 1, math.degrees(float(info["privileged"]["relative_pose"][3]))

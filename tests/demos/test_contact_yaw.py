@@ -12,25 +12,14 @@ import pytest
 from connector_bc.demos.demonstrators import make_demonstrator
 from connector_bc.demos.expert_v1 import HumanLikeExpertV1Config
 from connector_bc.sim.env import ConnectorInsertionEnv
-from connector_bc.sim.frames import socket_to_tool_action
+from connector_bc.sim.scripted import TurnedPushController
 
 
 def _push_turned(env, yaw_error: float, release: bool) -> bool:
-    """Privileged lateral alignment with the yaw servo aimed ``yaw_error`` beside the true yaw, then
-    a 8 N push with the yaw held on that aim or released."""
+    controller = TurnedPushController(yaw_error, release=release, push=0.8)
     obs, info = env.reset(seed=7, options={"start_pose": [1.0e-3, -0.5e-3, 0.0, 0.0]})
-    contact = False
     for _ in range(300):
-        dx, dy, dz, dyaw = (float(v) for v in info["privileged"]["relative_pose"])
-        fx, fy = -np.clip(dx / 1.5e-3, -1, 1), -np.clip(dy / 1.5e-3, -1, 1)
-        yaw_t = -float(np.clip((dyaw - yaw_error) / math.radians(1.5), -1, 1))
-        contact = contact or (math.hypot(dx, dy) < 0.2e-3 and abs(dyaw - yaw_error) < math.radians(0.3))
-        if contact:
-            push, fx, fy = 0.8, 0.5 * fx, 0.5 * fy
-            yaw_t = 0.0 if release else yaw_t
-        else:
-            push = float(np.clip((dz - 1e-3) / 2e-3, -1, 1))
-        obs, _, terminated, truncated, info = env.step(np.clip(socket_to_tool_action((fx, fy), push, yaw_t, dyaw), -1, 1))
+        obs, _, terminated, truncated, info = env.step(controller.select_action(obs, info))
         if terminated or truncated:
             break
     return bool(info["is_success"])

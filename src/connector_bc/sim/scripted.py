@@ -102,4 +102,31 @@ class BlindController:
         return np.array([0, 0, self.push, 0, 0, 0], dtype=np.float32)
 
 
+class TurnedPushController:
+    """A diagnostic (issue 13): aligns laterally on the true pose, aims the yaw ``yaw_error`` rad
+    beside the truth, and once over the mouth pushes with ``push`` while the yaw servo either stays
+    on its aim (``release=False``, as the demonstrators of the time did) or lets go (tz = 0), so
+    that only the compliant wrist and the chamfer turn the plug."""
+
+    def __init__(self, yaw_error: float, release: bool, push: float = 0.4):
+        self.yaw_error, self.release, self.push = yaw_error, release, push
+        self.reset()
+
+    def reset(self) -> None:
+        self._contact = False
+
+    def select_action(self, obs: dict, info: dict) -> np.ndarray:
+        dx, dy, dz, dyaw = (float(v) for v in info["privileged"]["relative_pose"])
+        fx, fy = -float(np.clip(dx / 1.5e-3, -1, 1)), -float(np.clip(dy / 1.5e-3, -1, 1))
+        aim = dyaw - self.yaw_error
+        yaw_t = -float(np.clip(aim / math.radians(1.5), -1, 1))
+        self._contact = self._contact or (math.hypot(dx, dy) < 0.2e-3 and abs(aim) < math.radians(0.3))
+        if self._contact:
+            push, fx, fy = self.push, 0.5 * fx, 0.5 * fy
+            yaw_t = 0.0 if self.release else yaw_t
+        else:
+            push = float(np.clip((dz - 1e-3) / 2e-3, -1, 1))  # hover 1 mm above the mouth
+        return np.clip(socket_to_tool_action((fx, fy), push, yaw_t, dyaw), -1, 1)
+
+
 SCRIPTED = {"expert": ExpertController, "blind": BlindController}
