@@ -210,8 +210,7 @@ class ConnectorInsertionEnv(gym.Env):
         rgb = self._renderer.render()
         if self.webcam is not None:
             return self.webcam.frame(rgb)
-        gray = to_gray(rgb)
-        return gray if gray.shape[0] == self.image_size else area_downsample(gray, self.image_size)
+        return area_downsample(to_gray(rgb), self.image_size)  # rendered at ideal_render_side
 
     def _observe(self) -> dict[str, np.ndarray]:
         wrench = self.ft_sensor.read(self._contact_wrench_tool(), self._steps / CONTROL_HZ)

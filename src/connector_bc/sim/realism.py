@@ -70,6 +70,16 @@ class FTFactor:
     tare_torque: float = 0.05
 
 
+OFFSCREEN_SIDE = 2048
+"""The scene's offscreen buffer (sim/scene.py): the largest side a render may have."""
+
+
+def supersampled_side(supersample: int, image_size: int) -> int:
+    """The side of a square render at ``supersample`` x ``image_size``, within the offscreen buffer
+    (the webcam's ``supersample`` render and the ideal camera's, sim/webcam.py)."""
+    return min(supersample * image_size, OFFSCREEN_SIDE)
+
+
 @dataclass(frozen=True)
 class CameraFactor:
     """A Logitech VGA-class webcam (the paper's), fixed at the socket.
@@ -141,7 +151,7 @@ class CameraFactor:
         """(height, width) that MuJoCo renders."""
         if self.render == "vga":
             return self.frame_height, self.frame_width
-        side = min(self.supersample * image_size, 2048)  # the scene's offscreen buffer (sim/webcam.OFFSCREEN_SIDE)
+        side = supersampled_side(self.supersample, image_size)
         return side, side
 
     def render_fovy(self, image_size: int) -> float:

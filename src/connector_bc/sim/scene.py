@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from connector_bc.connectors import ConnectorSpec
-from connector_bc.sim.webcam import OFFSCREEN_SIDE
+from connector_bc.sim.realism import OFFSCREEN_SIDE
 
 SETUPS = ("car_door", "positioning")
 
@@ -165,7 +165,7 @@ def build_scene(spec: ConnectorSpec, setup: str, webcam=None, image_size: int = 
         target = np.zeros(3)  # a user aims the webcam at the socket
         cam_pos = target + webcam.distance * np.array([0.0, -math.cos(elev), math.sin(elev)])
         fovy = webcam.render_fovy(image_size)
-    offscreen = OFFSCREEN_SIDE  # room for a supersampled render (CameraFactor.render_shape, ideal_render_side)
+    offscreen = OFFSCREEN_SIDE  # room for a supersampled render (realism.supersampled_side)
 
     ts = TIMESTEP
     friction = spec.friction

@@ -23,7 +23,7 @@ from collections import deque
 import cv2
 import numpy as np
 
-from connector_bc.sim.realism import CameraFactor
+from connector_bc.sim.realism import CameraFactor, supersampled_side
 
 
 IMAGE_FORMAT = 3
@@ -48,13 +48,9 @@ def image_format(camera_enabled: bool) -> int:
     return WEBCAM_IMAGE_FORMAT if camera_enabled else IMAGE_FORMAT
 
 
-OFFSCREEN_SIDE = 2048
-"""The scene's offscreen buffer (sim/scene.py): the largest side a render may have."""
-
-
 def ideal_render_side(image_size: int) -> int:
     """The side the ideal camera renders at before :func:`area_downsample`."""
-    return min(IDEAL_SUPERSAMPLE * image_size, OFFSCREEN_SIDE)
+    return supersampled_side(IDEAL_SUPERSAMPLE, image_size)
 
 
 def area_downsample(gray: np.ndarray, image_size: int) -> np.ndarray:
