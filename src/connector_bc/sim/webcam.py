@@ -40,7 +40,8 @@ IDEAL_SUPERSAMPLE = 2
 corners by under a pixel: a linear probe of raw aliased pixels reads D's yaw to 1.13 degrees RMSE
 (R² 0.85), of 2x supersampled ones to 0.24 (R² 0.99; 4x: 0.22), issue 13, docs/results/table4. A
 lens and a sensor's pixel area filter edges the same way, so the anti-aliased frame is the faithful
-one. It costs 6.1 -> 8.3 ms per ideal step at 96 px (4x: 11.9 ms; one core, measured here)."""
+one. Its cost, from an ad-hoc loop on the loaded 2-core VM: 6.1 ms per 96 px step aliased and
+11.9 ms at 4x in one run, 8.3 ms at 2x in another (docs/results/README.md, sim-speed)."""
 
 
 def image_format(camera_enabled: bool) -> int:
