@@ -11,6 +11,8 @@ Each subcommand writes one JSON under --out and prints a table:
     pixels CONNECTOR...          no policy: ridge regression from raw grey pixels to (dx, dy, dyaw)
                                  over random poses at the hover height, for an aliased render and
                                  2x / 4x supersampled ones (is the yaw in the image at all?)
+    supervised STORE             no policy: train the cpu encoder on the pose itself (one frame), per
+                                 conv strides (readout map 6 or 24 px), R² on the validation demos
     contact-yaw CONNECTOR...     no policy: a privileged lateral alignment reaches the mouth with the
                                  yaw aimed a fixed error beside the truth, then pushes with the yaw
                                  held on that aim or let go (tz = 0); success per error and mode
@@ -54,16 +56,27 @@ def backoff_stats(actions: np.ndarray, poses: np.ndarray) -> dict:
     return {"backoffs": out}
 
 
-def overshoots(poses: np.ndarray, lateral_band: float = 0.1e-3, yaw_band: float = math.radians(0.2)) -> int:
-    """Sign changes of dx, dy and dyaw beyond a small band before the tip first enters the mouth:
-    how often the approach swings through the target (a well-damped approach crosses at most once)."""
+def overshoots(poses: np.ndarray, lateral_band: float = 0.1e-3, yaw_band: float = math.radians(0.2),
+               axes: tuple[int, ...] = (0, 1, 3)) -> int:
+    """Sign changes of dx, dy and dyaw (``axes``) beyond a small band before the tip first enters the
+    mouth: how often the approach swings through the target (a well-damped approach crosses at most once)."""
     entered = np.flatnonzero(poses[:, 2] < 0)
     poses = poses[: entered[0]] if len(entered) else poses
     count = 0
-    for axis, band in ((0, lateral_band), (1, lateral_band), (3, yaw_band)):
+    for axis in axes:
+        band = yaw_band if axis == 3 else lateral_band
         signs = np.sign(poses[:, axis][np.abs(poses[:, axis]) > band])
         count += int((np.diff(signs) != 0).sum())
     return count
+
+
+def yaw_path(poses: np.ndarray) -> dict:
+    """Where the yaw went in one episode, degrees: the start, the largest excursion, and the swings
+    through zero beyond ±1° before the tip enters the mouth (a policy that turns the plug away from
+    an aligned start shows here)."""
+    yaw = np.degrees(poses[:, 3])
+    return {"yaw_start_deg": float(yaw[0]), "yaw_max_abs_deg": float(np.abs(yaw).max()),
+            "yaw_swings_1deg": overshoots(poses, yaw_band=math.radians(1.0), axes=(3,))}
 
 
 def cmd_demos(args) -> dict:
@@ -73,12 +86,13 @@ def cmd_demos(args) -> dict:
     for path in args.stores:
         store = DemoStore.open(path)
         train = store.split_indices("train")
-        lengths, n_backoff, ratios_lat, ratios_yaw, lat_b, yaw_b, swings = [], [], [], [], [], [], []
+        lengths, n_backoff, ratios_lat, ratios_yaw, lat_b, yaw_b, swings, yaw_swings = [], [], [], [], [], [], [], []
         for e in train:
             ep = store.episode(int(e), ("action", "privileged_pose"))
             stats = backoff_stats(ep["action"], ep["privileged_pose"])
             lengths.append(len(ep["action"]))
             swings.append(overshoots(ep["privileged_pose"]))
+            yaw_swings.append(yaw_path(ep["privileged_pose"])["yaw_swings_1deg"])
             n_backoff.append(len(stats["backoffs"]))
             for b in stats["backoffs"]:
                 lat_b.append(b["lateral_before_mm"])
@@ -90,6 +104,7 @@ def cmd_demos(args) -> dict:
             "store": str(path), "demos": len(train), "steps_mean": float(np.mean(lengths)),
             "steps_p90": float(np.percentile(lengths, 90)),
             "overshoots_per_demo": float(np.mean(swings)),
+            "yaw_swings_1deg_per_demo": float(np.mean(yaw_swings)),
             "demos_with_backoff_pct": 100.0 * float(np.mean(np.array(n_backoff) > 0)),
             "backoffs_per_demo": float(np.mean(n_backoff)),
             "lateral_at_backoff_mm_median": float(np.median(lat_b)) if lat_b else None,
@@ -97,11 +112,11 @@ def cmd_demos(args) -> dict:
             "lateral_after_over_before_median": float(np.median(ratios_lat)) if ratios_lat else None,
             "yaw_after_over_before_median": float(np.median(ratios_yaw)) if ratios_yaw else None,
         }
-    print("| connector | demos | steps mean | p90 | overshoots / demo | demos with a back-off % | back-offs / demo | lateral at back-off (mm) | "
+    print("| connector | demos | steps mean | p90 | overshoots / demo | yaw swings (±1°) / demo | demos with a back-off % | back-offs / demo | lateral at back-off (mm) | "
           "yaw at back-off (deg) | lateral after / before | yaw after / before |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for c, r in rows.items():
-        print(f"| {c} | {r['demos']} | {r['steps_mean']:.1f} | {r['steps_p90']:.0f} | {r['overshoots_per_demo']:.1f} | {r['demos_with_backoff_pct']:.1f} | "
+        print(f"| {c} | {r['demos']} | {r['steps_mean']:.1f} | {r['steps_p90']:.0f} | {r['overshoots_per_demo']:.1f} | {r['yaw_swings_1deg_per_demo']:.1f} | {r['demos_with_backoff_pct']:.1f} | "
               f"{r['backoffs_per_demo']:.2f} | {_f(r['lateral_at_backoff_mm_median'])} | {_f(r['yaw_at_backoff_deg_median'])} | "
               f"{_f(r['lateral_after_over_before_median'])} | {_f(r['yaw_after_over_before_median'])} |")
     return rows
@@ -148,6 +163,7 @@ def _rollouts(run: Path, trials: int, execution: str = "receding") -> list[dict]
                 "median_lateral_last50_mm": float(np.median(np.hypot(poses[-50:, 0], poses[-50:, 1])) * 1e3),
                 "median_yaw_last50_deg": float(np.median(np.abs(np.degrees(poses[-50:, 3])))),
                 "ever_below_mouth": bool(in_mouth.any()),
+                **yaw_path(poses),
                 # the yaw torque the policy asks for while it pushes at the mouth (1 = 1 N·m): a
                 # demonstrator that lets go of the twist there asks for the wiggle only
                 "tz_in_contact_mean_abs": float(np.abs(actions[contact, 5]).mean()) if contact.any() else None,
@@ -181,6 +197,11 @@ def cmd_failures(args) -> dict:
             "success_backoffs_mean": float(np.mean([e["backoffs"] for e in episodes if e["success"]] or [0])),
             "fail_tz_in_contact_mean_abs": float(np.mean([e["tz_in_contact_mean_abs"] for e in fails
                                                           if e["tz_in_contact_mean_abs"] is not None] or [np.nan])),
+            # failures whose start yaw was already inside the tolerance: the policy turned the plug away
+            "fail_started_within_yaw_tolerance": sum(abs(e["yaw_start_deg"]) < yaw_tol for e in fails),
+            "fail_yaw_max_abs_deg_median": float(np.median([e["yaw_max_abs_deg"] for e in fails])) if fails else None,
+            "yaw_swings_1deg_mean": {"failures": float(np.mean([e["yaw_swings_1deg"] for e in fails] or [np.nan])),
+                                     "successes": float(np.mean([e["yaw_swings_1deg"] for e in episodes if e["success"]] or [np.nan]))},
             "episodes": episodes,
         }
         out[str(run)] = summary
@@ -189,7 +210,10 @@ def cmd_failures(args) -> dict:
               f"({summary['fail_lateral_beyond_capture']} beyond), yaw {_f(summary['fail_yaw_last50_deg_median'])} deg "
               f"vs ~{yaw_tol:.2f} ({summary['fail_yaw_beyond_tolerance']} beyond); back-offs per failure "
               f"{_f(summary['fail_backoffs_mean'], 1)}, per success {summary['success_backoffs_mean']:.1f}; |tz| in contact "
-              f"{summary['fail_tz_in_contact_mean_abs']:.3f}")
+              f"{summary['fail_tz_in_contact_mean_abs']:.3f}; {summary['fail_started_within_yaw_tolerance']} failures "
+              f"started inside the yaw tolerance, largest |yaw| (median) {_f(summary['fail_yaw_max_abs_deg_median'], 1)} deg, "
+              f"yaw swings per failure {summary['yaw_swings_1deg_mean']['failures']:.1f}, per success "
+              f"{summary['yaw_swings_1deg_mean']['successes']:.1f}")
     return out
 
 
@@ -202,9 +226,12 @@ def cmd_probe(args) -> dict:
         out[str(run)] = r
         print(f"{run} ({r['connector']}; capture range {r['capture_range_mm']:.2f} mm; val pose std "
               + ", ".join(f"{a} {r['pose_std_val'][a]:.2f}" for a in POSE_AXES) + ")")
-        for name, p in r["probes"].items():
-            print(f"  {name:6s} R² " + " ".join(f"{a} {p['r2'][a]:.3f}" for a in POSE_AXES)
-                  + " | RMSE " + " ".join(f"{a} {p['rmse'][a]:.3f}" for a in POSE_AXES))
+        for label, probes in (("all", r["probes"]), (f"approach ({r['approach_frames_val']} frames, yaw σ "
+                                                    f"{r['pose_std_val_approach']['dyaw']:.2f}°)", r["probes_approach"])):
+            print(f"  {label}")
+            for name, p in probes.items():
+                print(f"    {name:6s} R² " + " ".join(f"{a} {p['r2'][a]:.3f}" for a in POSE_AXES)
+                      + " | RMSE " + " ".join(f"{a} {p['rmse'][a]:.3f}" for a in POSE_AXES))
         print("  action R² " + " ".join(f"{a} {v:.3f}" for a, v in r["action_r2"].items()))
     return out
 
@@ -298,6 +325,89 @@ def cmd_pixels(args) -> dict:
     return out
 
 
+def _split_rows(store, split: str) -> np.ndarray:
+    return np.concatenate([np.arange(store.episode_slice(int(e)).start, store.episode_slice(int(e)).stop)
+                           for e in store.split_indices(split)])
+
+
+def cmd_supervised(args) -> dict:
+    """Can the cpu encoder read the pose at all? Train it (one frame, its own MLP) on (dx, dy, dyaw)
+    itself, not on actions, for each conv ``strides`` (the readout's map size), and score R² on the
+    validation demos after each epoch: on all their frames, and on those with the tip above the
+    mouth (the approach, where the yaw must be corrected). Beside it, ridge from raw pixels."""
+    import torch
+    from torch import nn
+
+    from connector_bc.data.store import DemoStore
+    from connector_bc.policy.vision import SmallCNN
+
+    store = DemoStore.open(args.store)
+    images = store.step_data("image")
+    full_pose = store.step_data("privileged_pose").astype(np.float64)
+    pose = full_pose[:, [0, 1, 3]]
+    train, val = _split_rows(store, "train"), _split_rows(store, "val")
+    subsets = {"all": np.ones(len(val), bool), "above the mouth": full_pose[val, 2] > AT_MOUTH}
+    mean, std = pose[train].mean(0), pose[train].std(0)
+    x = torch.tensor(images, dtype=torch.float32).unsqueeze(1) / 255.0
+    x = (x - x[train].mean()) / x[train].std()
+    y = (pose - mean) / std
+    units = std * np.array([1e3, 1e3, math.degrees(1.0)])  # normalised -> mm, mm, deg
+
+    def scores(pred: np.ndarray) -> dict:
+        out = {}
+        for name, mask in subsets.items():
+            target = y[val][mask]
+            r2 = 1 - ((pred[mask] - target) ** 2).sum(0) / ((target - target.mean(0)) ** 2).sum(0)
+            rmse = np.sqrt(((pred[mask] - target) ** 2).mean(0)) * units
+            out[name] = {"frames": int(mask.sum()), "yaw_std_deg": float(target[:, 2].std() * units[2]),
+                         "r2": dict(zip(("dx", "dy", "dyaw"), r2.tolist())),
+                         "rmse": dict(zip(("dx_mm", "dy_mm", "dyaw_deg"), rmse.tolist()))}
+        return out
+
+    def show(label: str, s: dict) -> None:
+        print(label + " | ".join(f"{name} ({v['frames']} frames, yaw σ {v['yaw_std_deg']:.2f}°): R² dx {v['r2']['dx']:.3f} "
+                                 f"dy {v['r2']['dy']:.3f} dyaw {v['r2']['dyaw']:.3f}, yaw RMSE {v['rmse']['dyaw_deg']:.2f}°"
+                                 for name, v in s.items()), flush=True)
+
+    flat = images.reshape(len(images), -1).astype(np.float64)
+    sub = np.random.default_rng(0).choice(train, size=min(3000, len(train)), replace=False)
+    mu, sd = flat[sub].mean(0), flat[sub].std(0) + 1e-3
+    xs, xv = (flat[sub] - mu) / sd, (flat[val] - mu) / sd
+    fit_rows = int(0.8 * len(sub))  # the alpha is chosen on the last fifth of the training rows
+
+    def ridge(rows: int, alpha: float) -> np.ndarray:
+        c = np.linalg.solve(xs[:rows] @ xs[:rows].T + alpha * np.eye(rows), y[sub][:rows] - y[sub][:rows].mean(0))
+        return xs[:rows].T @ c
+
+    alpha = min(np.logspace(1, 5, 9), key=lambda a: float(
+        ((xs[fit_rows:] @ ridge(fit_rows, a) + y[sub][:fit_rows].mean(0) - y[sub][fit_rows:]) ** 2).mean()))
+    out: dict = {"store": str(args.store), "frames": {"train": len(train), "val": len(val)},
+                 "raw_pixels_ridge": scores(xv @ ridge(len(sub), alpha) + y[sub].mean(0)), "encoder": {}}
+    show("raw pixels, ridge: ", out["raw_pixels_ridge"])
+    for strides in args.strides.split(","):
+        torch.manual_seed(0)
+        cnn = SmallCNN(1, (32, 64, 64, 64), "spatial_softmax", images.shape[1], tuple(int(c) for c in strides))
+        net = nn.Sequential(cnn, nn.Linear(cnn.out_features, 256), nn.ReLU(), nn.Linear(256, 3))
+        opt = torch.optim.Adam(net.parameters(), 1e-3)
+        target = torch.tensor(y, dtype=torch.float32)
+        epochs = out["encoder"][strides] = []
+        for epoch in range(args.epochs):
+            net.train()
+            order = train[np.random.default_rng(epoch).permutation(len(train))]
+            for lo in range(0, len(order), 32):
+                batch = order[lo:lo + 32]
+                loss = ((net(x[batch]) - target[batch]) ** 2).mean()
+                opt.zero_grad()
+                loss.backward()
+                opt.step()
+            net.eval()
+            with torch.no_grad():
+                pred = torch.cat([net(x[val[i:i + 256]]) for i in range(0, len(val), 256)]).numpy()
+            epochs.append(scores(pred))
+            show(f"encoder strides {strides}, epoch {epoch + 1}: ", epochs[-1])
+    return out
+
+
 def cmd_contact_yaw(args) -> dict:
     from connector_bc.connectors import load_connector
     from connector_bc.evaluation.runner import random_start_poses
@@ -340,6 +450,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("connectors", nargs="+")
     p.add_argument("--poses", type=int, default=600)
     p.add_argument("--size", type=int, default=96)
+    p = sub.add_parser("supervised")
+    p.add_argument("store", type=Path)
+    p.add_argument("--strides", default="2222,2211", help="comma-separated conv strides of the cpu encoder")
+    p.add_argument("--epochs", type=int, default=3)
     p = sub.add_parser("contact-yaw")
     p.add_argument("connectors", nargs="+")
     p.add_argument("--trials", type=int, default=6)
@@ -350,7 +464,7 @@ def main(argv: list[str] | None = None) -> int:
 
     torch.set_num_threads(1)
     result = {"demos": cmd_demos, "failures": cmd_failures, "probe": cmd_probe, "execution": cmd_execution,
-              "contact-yaw": cmd_contact_yaw, "pixels": cmd_pixels}[args.command](args)
+              "contact-yaw": cmd_contact_yaw, "pixels": cmd_pixels, "supervised": cmd_supervised}[args.command](args)
     args.out.mkdir(parents=True, exist_ok=True)
     path = args.out / f"{args.name or args.command}.json"
     path.write_text(json.dumps({"argv": sys.argv, "result": result}, indent=2, default=float) + "\n")

@@ -91,8 +91,9 @@ def test_the_registry_makes_both_demonstrators_and_names_the_known_ones():
     class Env:
         unwrapped = type("U", (), {"spec_connector": load_connector("D")})()
 
-    assert DEFAULT_DEMONSTRATOR == "human-like-1" and set(DEMONSTRATORS) == {"human-like-1", "human-like-2", "human-like-3"}
+    assert DEFAULT_DEMONSTRATOR == "human-like-1" and set(DEMONSTRATORS) == {"human-like-1", "human-like-2", "human-like-3",
+                                                                                "human-like-1-dart"}
     assert isinstance(make_demonstrator("human-like-1", Env()), HumanLikeExpertV1)
     assert isinstance(make_demonstrator("human-like-2", Env()), HumanLikeExpert)
-    with pytest.raises(ValueError, match="human-like-1, human-like-2, human-like-3"):
+    with pytest.raises(ValueError, match="human-like-1, human-like-2, human-like-3, human-like-1-dart"):
         make_demonstrator("robot-like", Env())

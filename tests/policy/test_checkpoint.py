@@ -34,6 +34,16 @@ def _saved(tmp_path, **overrides) -> tuple[BCPolicy, object]:
     return policy, policy.save(tmp_path / "ckpt")
 
 
+def test_checkpoint_from_before_strides_loads(tmp_path):
+    policy, path = _saved(tmp_path)
+    doc_path = path / "config.json"
+    doc = json.loads(doc_path.read_text())
+    del doc["config"]["vision"]["strides"]  # written before VisionConfig.strides existed
+    doc_path.write_text(json.dumps(doc))
+    loaded = BCPolicy.load(path)
+    assert loaded.config.vision.strides is None and loaded.config == policy.config
+
+
 @pytest.mark.parametrize(
     ("sensor", "head"),
     [(s, "feedforward") for s in SENSOR_BACKBONES] + [("feedforward", h) for h in ACTION_HEADS if h != "feedforward"],

@@ -75,6 +75,15 @@ def test_small_cnn_readouts(readout):
     assert vis.out_features == {"spatial_softmax": 32, "flatten": 16 * 8 * 8, "gap": 16}[readout]
 
 
+def test_small_cnn_strides_keep_a_finer_map():
+    vis = build_vision_backbone(VisionConfig("small_cnn", channels=(8, 16), strides=(2, 1), readout="flatten"), 3, 32)
+    assert vis(torch.randn(2, 3, 32, 32)).shape == (2, 16 * 16 * 16)  # 32 -> 16 -> 16, not 8
+    assert VisionConfig("small_cnn", channels=(8, 16)).strides is None  # every conv stride 2, as before
+    for bad in ((2,), (2, 3)):
+        with pytest.raises(ValueError, match="strides must give 1 or 2 for each of the 2 convs"):
+            VisionConfig("small_cnn", channels=(8, 16), strides=bad)
+
+
 def test_spatial_softmax_finds_a_hot_pixel():
     ss = SpatialSoftmax(5, 5)
     feat = torch.zeros(1, 1, 5, 5)

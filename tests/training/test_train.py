@@ -59,6 +59,23 @@ def test_same_seed_same_weights(tiny_store, tmp_path):
     assert losses[0] == losses[1] != losses[2]
 
 
+def test_the_probe_scores_all_validation_frames_and_the_approach_apart(tiny_store, tmp_path):
+    from connector_bc.data.store import DemoStore
+    from connector_bc.evaluation.probe import APPROACH_HEIGHT, POSE_AXES, probe_run
+
+    train_run(tiny(tiny_store, tmp_path / "run"), 0, tmp_path / "run")
+    result = probe_run(tmp_path / "run", max_samples=200)
+    store = DemoStore.open(tiny_store)
+    val = store.split_indices("val")
+    heights = np.concatenate([store.episode(int(e), ("privileged_pose",))["privileged_pose"][:, 2] for e in val])
+    assert result["samples"]["val"] == len(heights)  # every validation frame (fewer than max_samples)
+    assert 0 < result["approach_frames_val"] == int((heights > APPROACH_HEIGHT).sum()) < len(heights)
+    for probes in (result["probes"], result["probes_approach"]):
+        assert set(probes) == {"vision", "sensor", "both"}
+        assert all(np.isfinite(probes["both"]["rmse"][a]) for a in POSE_AXES)
+    assert result["probes_approach"]["vision"]["rmse"] != result["probes"]["vision"]["rmse"]
+
+
 def test_interrupt_leaves_a_resumable_state_that_continues_exactly(tiny_store, tmp_path, monkeypatch):
     import connector_bc.training.trainer as trainer
 

@@ -5,6 +5,7 @@
 | ``human-like-1`` (default) | ``demos/expert_v1.py`` | the first human-like demonstrator; every committed result but issue 13's "after" cells came from it |
 | ``human-like-2`` | ``demos/expert.py`` | damped crossover-model gains, settles before it pushes, twists then backs off and re-aligns with memory, never reads the wrench, yaw judged from the plug's corners (issue 13) |
 | ``human-like-3`` | ``demos/expert_v1.py`` (``make_releasing_expert``) | human-like-1 that lets go of the twist in contact: the compliant wrist and the chamfer turn the plug, as a person's wrist does (issue 13) |
+| ``human-like-1-dart`` | ``demos/perturbed.py`` (``make_dart_expert``) | human-like-1 whose executed action carries slow noise on fx, fy and tz while the store keeps its own action (DART): demos that show the way back from the drift BC falls into (issue 13) |
 
 The name is part of every study dataset's key (``experiments/cells.py``), so datasets of two
 demonstrators never mix. ``human-like-2`` makes demos that look more like a person's, but BC
@@ -20,9 +21,10 @@ DEMONSTRATORS: dict[str, str] = {
     "human-like-1": "connector_bc.demos.expert_v1",
     "human-like-2": "connector_bc.demos.expert",
     "human-like-3": "connector_bc.demos.expert_v1:make_releasing_expert",
+    "human-like-1-dart": "connector_bc.demos.perturbed:make_dart_expert",
 }
 """name -> ``module`` (its ``make_expert``) or ``module:factory``; a factory takes ``(env, seed)``."""
-READS_WRENCH = {"human-like-1", "human-like-3"}
+READS_WRENCH = {"human-like-1", "human-like-3", "human-like-1-dart"}
 """Demonstrators that detect jams from the F/T wrench: refused when the operator factor is on."""
 
 

@@ -5,6 +5,10 @@ Alignment (what index t means): step t of an episode stores the observation the 
 (``action[t]``). So ``action[t]`` is the paper's target wrench ŵ_{t+1} for the history ending at
 t (eq. 2). The observation after the last action is not stored (no action belongs to it); an
 episode of T steps therefore has T observations and T actions.
+
+A controller may execute one action and label the step with another: when it has a
+``recorded_action`` after ``select_action`` (DART, ``demos/perturbed.py``), that is what the store
+keeps, and the env steps with the action it returned.
 """
 
 from __future__ import annotations
@@ -90,9 +94,10 @@ def record_episode(
         except EpisodeAborted:
             return None
         act = np.clip(act, -1.0, 1.0)
+        label = getattr(controller, "recorded_action", None)
         wrench.append(np.asarray(obs["wrench"], np.float32))
         image.append(np.asarray(obs["image"], np.uint8))
-        action.append(act)
+        action.append(act if label is None else np.clip(np.asarray(label, np.float32).reshape(6), -1.0, 1.0))
         times.append(float(info.get("time", len(times) * dt)))
         pose.append(_relative_pose(info))
         obs, _, terminated, truncated, info = env.step(act)

@@ -9,6 +9,11 @@ directly with the connector's capture range (chamfer + clearance / 2) and yaw to
 The same report scores the policy's own prediction of the first action against the
 demonstrator's (R² per action axis on the validation demos): which part of the demonstrator the
 network failed to fit.
+
+``probes_approach`` scores the same fits on the validation frames with the tip more than
+``APPROACH_HEIGHT`` above the mouth only: the approach, where the yaw must be read and corrected.
+Over all frames most of a demo sits aligned or inside the socket, with little yaw left to read, so
+the all-frames R² of the yaw understates what the features carry where it matters (issue 13).
 """
 
 from __future__ import annotations
@@ -22,6 +27,8 @@ import numpy as np
 POSE_AXES = ("dx", "dy", "dz", "dyaw")
 ACTION_AXES = ("fx", "fy", "fz", "tx", "ty", "tz")
 FEATURE_SETS = ("vision", "sensor", "both")
+APPROACH_HEIGHT = 0.3e-3
+"""m: frames with the tip higher than this above the mouth count as the approach."""
 
 
 def r2_per_axis(y: np.ndarray, pred: np.ndarray) -> np.ndarray:
@@ -91,21 +98,29 @@ def probe_run(run: str | Path, *, max_samples: int = 4000, alpha: float = 1e-3, 
     train = _features(policy, store, "train", max_samples, seed)
     val = _features(policy, store, "val", max_samples, seed)
     scale = np.array([1e3, 1e3, 1e3, math.degrees(1.0)])  # m, m, m, rad -> mm, mm, mm, deg
+    approach = val["pose"][:, 2] > APPROACH_HEIGHT
     probes: dict[str, Any] = {}
+    probes_approach: dict[str, Any] = {}
+
+    def score(pred: np.ndarray, truth: np.ndarray) -> dict[str, Any]:
+        rmse = np.sqrt(((pred - truth) ** 2).mean(0)) * scale
+        return {"r2": dict(zip(POSE_AXES, r2_per_axis(truth, pred).tolist(), strict=True)),
+                "rmse": dict(zip(POSE_AXES, rmse.tolist(), strict=True))}
+
     for name in FEATURE_SETS:
-        model = ridge_fit(train[name], train["pose"], alpha)
-        pred = ridge_predict(model, val[name])
-        rmse = np.sqrt(((pred - val["pose"]) ** 2).mean(0)) * scale
-        probes[name] = {"r2": dict(zip(POSE_AXES, r2_per_axis(val["pose"], pred).tolist(), strict=True)),
-                        "rmse": dict(zip(POSE_AXES, rmse.tolist(), strict=True))}
+        pred = ridge_predict(ridge_fit(train[name], train["pose"], alpha), val[name])
+        probes[name] = score(pred, val["pose"])
+        probes_approach[name] = score(pred[approach], val["pose"][approach])
     action_r2 = r2_per_axis(val["action"], val["pred"])
     return {
         "run": str(run), "connector": spec.name, "samples": {"train": len(train["pose"]), "val": len(val["pose"])},
         "pose_std_val": dict(zip(POSE_AXES, (val["pose"].std(0) * scale).tolist(), strict=True)),
+        "approach_frames_val": int(approach.sum()),
+        "pose_std_val_approach": dict(zip(POSE_AXES, (val["pose"][approach].std(0) * scale).tolist(), strict=True)),
         "capture_range_mm": (spec.socket.chamfer + spec.socket.clearance / 2) * 1e3,
-        "probes": probes, "action_r2": dict(zip(ACTION_AXES, action_r2.tolist(), strict=True)),
+        "probes": probes, "probes_approach": probes_approach, "action_r2": dict(zip(ACTION_AXES, action_r2.tolist(), strict=True)),
         "units": {"rmse": "mm for dx, dy, dz; deg for dyaw"},
     }
 
 
-__all__ = ["FEATURE_SETS", "POSE_AXES", "probe_run", "r2_per_axis", "ridge_fit", "ridge_predict"]
+__all__ = ["APPROACH_HEIGHT", "FEATURE_SETS", "POSE_AXES", "probe_run", "r2_per_axis", "ridge_fit", "ridge_predict"]

@@ -31,7 +31,7 @@ import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal
+from typing import ClassVar, Literal
 from urllib.parse import urlparse
 
 import torch
@@ -65,9 +65,15 @@ class VisionConfig:
     pretrained: str | None = None
     """Torchvision Weights member (``DEFAULT``, ``IMAGENET1K_V1``, ...); None = random init."""
     channels: tuple[int, ...] = (32, 64, 64, 64)
-    """small_cnn only: output channels of each stride-2 3x3 conv."""
+    """small_cnn only: output channels of each 3x3 conv."""
+    strides: tuple[int, ...] | None = None
+    """small_cnn only: the stride (1 or 2) of each conv; None = 2 for every conv. A stride of 1
+    in the last convs keeps a finer map for the readout (see the module docstring)."""
     readout: Readout = "spatial_softmax"
     """small_cnn only: spatial_softmax | flatten | gap."""
+
+    OPTIONAL_KEYS: ClassVar[tuple[str, ...]] = ("strides",)
+    """Keys a checkpoint written before they existed may lack (policy/checkpoint.py)."""
 
     def __post_init__(self) -> None:
         self.channels = tuple(int(c) for c in self.channels)
@@ -76,6 +82,10 @@ class VisionConfig:
             raise ValueError(f"unknown readout {self.readout!r}; known: {', '.join(READOUTS)}")
         if not self.channels or min(self.channels) < 1:
             raise ValueError(f"channels must be a non-empty tuple of positive ints, got {self.channels}")
+        if self.strides is not None:
+            self.strides = tuple(int(s) for s in self.strides)
+            if len(self.strides) != len(self.channels) or not set(self.strides) <= {1, 2}:
+                raise ValueError(f"strides must give 1 or 2 for each of the {len(self.channels)} convs, got {self.strides}")
         if self.pretrained is not None and spec.kind == "custom":
             raise ValueError(f"{self.name!r} has no pretrained weights; set pretrained=None")
 
@@ -85,7 +95,7 @@ def _build_torchvision(cfg: VisionConfig, frames: int, image_size: int) -> Visio
 
 
 def _build_small_cnn(cfg: VisionConfig, frames: int, image_size: int) -> VisionBackbone:
-    return SmallCNN(frames, cfg.channels, cfg.readout, image_size)
+    return SmallCNN(frames, cfg.channels, cfg.readout, image_size, cfg.strides)
 
 
 _REGNET = dict(stem="stem.0", classifier="fc")
@@ -263,15 +273,16 @@ class SpatialSoftmax(nn.Module):
 
 
 class SmallCNN(VisionBackbone):
-    """Stride-2 3x3 convs + GroupNorm + ReLU, then the chosen readout."""
+    """3x3 convs (stride 2 unless ``strides`` says 1) + GroupNorm + ReLU, then the chosen readout."""
 
-    def __init__(self, frames: int, channels: tuple[int, ...], readout: str, image_size: int) -> None:
+    def __init__(self, frames: int, channels: tuple[int, ...], readout: str, image_size: int,
+                 strides: tuple[int, ...] | None = None) -> None:
         super().__init__()
         layers: list[nn.Module] = []
         prev, size = frames, image_size
-        for c in channels:
-            layers += [nn.Conv2d(prev, c, 3, stride=2, padding=1), nn.GroupNorm(math.gcd(8, c), c), nn.ReLU()]
-            prev, size = c, (size - 1) // 2 + 1
+        for c, stride in zip(channels, strides or (2,) * len(channels), strict=True):
+            layers += [nn.Conv2d(prev, c, 3, stride=stride, padding=1), nn.GroupNorm(math.gcd(8, c), c), nn.ReLU()]
+            prev, size = c, (size - 1) // stride + 1
         self.convs = nn.Sequential(*layers)
         self.readout_name = readout
         if readout == "spatial_softmax":
