@@ -29,6 +29,7 @@ def _is_table4_cell(r: dict) -> bool:
 
 
 def _row(cells: list[dict]) -> dict:
+    cells = sorted(cells, key=lambda r: r["seed"])  # "per seed" reads in seed order, as "seeds" does
     rates = np.array([100 * r["eval"]["success_rate"] for r in cells])
     steps = [e["steps"] for r in cells for e in r["eval"]["episodes"] if e["success"]]
     demo = float(np.mean([r["eval"]["mean_steps_demonstrations"] for r in cells]))
@@ -37,7 +38,7 @@ def _row(cells: list[dict]) -> dict:
         for k, v in r["eval"]["failures"].items():
             if v:
                 fails[k] = fails.get(k, 0) + v
-    return {"seeds": sorted(r["seed"] for r in cells), "mu": rates.mean(), "sigma": rates.std(ddof=1) if len(rates) > 1 else 0.0,
+    return {"seeds": [r["seed"] for r in cells], "mu": rates.mean(), "sigma": rates.std(ddof=1) if len(rates) > 1 else 0.0,
             "per_seed": rates.tolist(), "bc": float(np.mean(steps)) if steps else None, "demo": demo,
             "successes": sum(r["eval"]["successes"] for r in cells), "trials": sum(r["eval"]["trials"] for r in cells),
             "failures": fails}
