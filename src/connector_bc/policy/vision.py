@@ -21,7 +21,10 @@ filters, replicated over the new input channels.
 ``small_cnn`` (the ``cpu`` preset) is a plain stride-2 3x3 conv stack with a configurable readout:
 ``spatial_softmax`` (default; expected (x, y) keypoint per channel, sub-pixel and position-aware,
 because global average pooling threw away the plug's yaw in the feasibility probe), ``flatten``
-(the whole final map) or ``gap`` (global average pooling, for comparison).
+(the whole final map) or ``gap`` (global average pooling, for comparison). ``strides`` can set a
+conv's stride to 1, so that the readout sees a finer map (6 px at 96 px input with the default
+four stride-2 convs, 24 px with 2-2-1-1); issue 13's ``supervised`` probe found that the finer map
+did not read D's yaw better, so no preset uses it.
 """
 
 from __future__ import annotations
@@ -68,7 +71,7 @@ class VisionConfig:
     """small_cnn only: output channels of each 3x3 conv."""
     strides: tuple[int, ...] | None = None
     """small_cnn only: the stride (1 or 2) of each conv; None = 2 for every conv. A stride of 1
-    in the last convs keeps a finer map for the readout (see the module docstring)."""
+    in the last convs keeps a finer map for the readout (the module docstring)."""
     readout: Readout = "spatial_softmax"
     """small_cnn only: spatial_softmax | flatten | gap."""
 
