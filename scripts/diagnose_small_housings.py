@@ -266,21 +266,26 @@ def _push_turned(env, pose, yaw_error: float, mode: str) -> tuple[bool, int, flo
     return bool(info["is_success"]), t + 1, math.degrees(float(info["privileged"]["relative_pose"][3]))
 
 
-def _ridge_r2(x: np.ndarray, y: np.ndarray, train: int) -> tuple[float, float]:
-    """(R², RMSE) on the held-out rows of a dual-form ridge whose alpha is chosen on the last
-    fifth of the training rows."""
+def _ridge_holdout(x: np.ndarray, y: np.ndarray, train: int, alphas: np.ndarray = np.logspace(0, 5, 11)) -> np.ndarray:
+    """Predictions for the held-out rows ``x[train:]`` of a dual-form ridge fitted on the first
+    ``train`` rows (standardised on them), with the alpha of ``alphas`` that does best on the last
+    fifth of the training rows. ``y`` may hold one target or several (one alpha for all)."""
     mean, std = x[:train].mean(0), x[:train].std(0) + 1e-3
     x = (x - mean) / std
 
     def fit(rows: int, alpha: float) -> np.ndarray:
-        c = np.linalg.solve(x[:rows] @ x[:rows].T + alpha * np.eye(rows), y[:rows] - y[:rows].mean())
+        c = np.linalg.solve(x[:rows] @ x[:rows].T + alpha * np.eye(rows), y[:rows] - y[:rows].mean(0))
         return x[:rows].T @ c
 
     fit_rows = int(0.8 * train)
-    alpha = min(np.logspace(0, 5, 11), key=lambda a: float(
-        ((x[fit_rows:train] @ fit(fit_rows, a) + y[:fit_rows].mean() - y[fit_rows:train]) ** 2).mean()))
-    pred = x[train:] @ fit(train, alpha) + y[:train].mean()
-    test = y[train:]
+    alpha = min(alphas, key=lambda a: float(
+        ((x[fit_rows:train] @ fit(fit_rows, a) + y[:fit_rows].mean(0) - y[fit_rows:train]) ** 2).mean()))
+    return x[train:] @ fit(train, alpha) + y[:train].mean(0)
+
+
+def _ridge_r2(x: np.ndarray, y: np.ndarray, train: int) -> tuple[float, float]:
+    """(R², RMSE) on the held-out rows of :func:`_ridge_holdout`."""
+    pred, test = _ridge_holdout(x, y, train), y[train:]
     return 1 - float(((pred - test) ** 2).sum() / ((test - test.mean()) ** 2).sum()), float(np.sqrt(((pred - test) ** 2).mean()))
 
 
@@ -339,6 +344,7 @@ def cmd_supervised(args) -> dict:
     from torch import nn
 
     from connector_bc.data.store import DemoStore
+    from connector_bc.evaluation.probe import r2_per_axis
     from connector_bc.policy.vision import SmallCNN
 
     store = DemoStore.open(args.store)
@@ -357,7 +363,7 @@ def cmd_supervised(args) -> dict:
         out = {}
         for name, mask in subsets.items():
             target = y[val][mask]
-            r2 = 1 - ((pred[mask] - target) ** 2).sum(0) / ((target - target.mean(0)) ** 2).sum(0)
+            r2 = r2_per_axis(target, pred[mask])
             rmse = np.sqrt(((pred[mask] - target) ** 2).mean(0)) * units
             out[name] = {"frames": int(mask.sum()), "yaw_std_deg": float(target[:, 2].std() * units[2]),
                          "r2": dict(zip(("dx", "dy", "dyaw"), r2.tolist())),
@@ -371,18 +377,10 @@ def cmd_supervised(args) -> dict:
 
     flat = images.reshape(len(images), -1).astype(np.float64)
     sub = np.random.default_rng(0).choice(train, size=min(3000, len(train)), replace=False)
-    mu, sd = flat[sub].mean(0), flat[sub].std(0) + 1e-3
-    xs, xv = (flat[sub] - mu) / sd, (flat[val] - mu) / sd
-    fit_rows = int(0.8 * len(sub))  # the alpha is chosen on the last fifth of the training rows
-
-    def ridge(rows: int, alpha: float) -> np.ndarray:
-        c = np.linalg.solve(xs[:rows] @ xs[:rows].T + alpha * np.eye(rows), y[sub][:rows] - y[sub][:rows].mean(0))
-        return xs[:rows].T @ c
-
-    alpha = min(np.logspace(1, 5, 9), key=lambda a: float(
-        ((xs[fit_rows:] @ ridge(fit_rows, a) + y[sub][:fit_rows].mean(0) - y[sub][fit_rows:]) ** 2).mean()))
+    pixels_pred = _ridge_holdout(np.concatenate([flat[sub], flat[val]]), np.concatenate([y[sub], y[val]]), len(sub),
+                                 np.logspace(1, 5, 9))
     out: dict = {"store": str(args.store), "frames": {"train": len(train), "val": len(val)},
-                 "raw_pixels_ridge": scores(xv @ ridge(len(sub), alpha) + y[sub].mean(0)), "encoder": {}}
+                 "raw_pixels_ridge": scores(pixels_pred), "encoder": {}}
     show("raw pixels, ridge: ", out["raw_pixels_ridge"])
     for strides in args.strides.split(","):
         torch.manual_seed(0)
