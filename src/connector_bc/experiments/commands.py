@@ -66,7 +66,8 @@ class ReportArgs:
     "does the finding hold in the twin?" line of every paper claim."""
 
     dir: tyro.conf.Positional[Path]
-    """A study folder (the --out of `connector-bc study`)."""
+    """A study folder (the --out of `connector-bc study`), or a folder of them (one per realism
+    profile, e.g. docs/results/studies): then one page lines the profiles up beside the paper."""
     to: Path | None = None
     """Where to write the report; default: DIR/report."""
 
@@ -83,14 +84,27 @@ def _seeds(text: str | None) -> tuple[int, ...] | None:
     return seeds
 
 
+def _paper_report(args: ReportArgs, prog: str) -> int:
+    from connector_bc.experiments.paper_report import render, study_folders
+
+    if not args.dir.is_dir() or not study_folders(args.dir):
+        print(f"{prog}: {args.dir} has no studies/ folder and no study folder inside; run `connector-bc study NAME "
+              f"--out {args.dir}` first", file=sys.stderr)
+        return 2
+    written = render(args.dir, args.to)
+    for row in written["claims"]:
+        verdicts = ", ".join(f"{label}: {row[label].verdict if label in row else 'not run'}" for label in written["labels"])
+        print(f"{row['id']}: {verdicts}")
+    print(f"report: {written['index']} ({', '.join(f.label + ' = ' + str(f.path) for f in written['folders'])})")
+    return 0
+
+
 def report(argv: list[str], prog: str) -> int:
     from connector_bc.experiments.report import write_report
 
     args = tyro.cli(ReportArgs, args=argv, prog=prog)
     if not (args.dir / "studies").is_dir():
-        print(f"{prog}: {args.dir} has no studies/ folder; run `connector-bc study NAME --out {args.dir}` first",
-              file=sys.stderr)
-        return 2
+        return _paper_report(args, prog)
     written = write_report(args.dir, report_dir=args.to)
     for claim in written["claims"]:
         print(f"[{claim.verdict}] {claim.id}: {claim.detail}")

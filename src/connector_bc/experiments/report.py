@@ -511,7 +511,10 @@ def _describe(config: Mapping[str, Any]) -> str:
 
 
 def _dataset_label(data: Mapping[str, Any]) -> str:
-    return f"{data['connector']}/{data['setup']} {data['grid'].replace(',', 'x')} {data['image_size']}px N={data['val']}"
+    # The profile names the data too: under another profile the validation demos differ, so their MSEs do not compare.
+    realism = data.get("realism_values") or data.get("realism", "ideal")  # by value: a name's defaults may move
+    return (f"{data['connector']}/{data['setup']} {data['grid'].replace(',', 'x')} {data['image_size']}px N={data['val']}"
+            + ("" if realism == "ideal" else f" {realism}"))
 
 
 def report_mse_vs_success(manifest, results, paper, out: Path) -> StudyReport:
@@ -519,6 +522,8 @@ def report_mse_vs_success(manifest, results, paper, out: Path) -> StudyReport:
     for r in results.values():
         if r["kind"] == "bc":
             group = {k: v for k, v in r["config"].items() if k != "seed"}
+            if "realism_values" in group["data"]:  # a spelled-out spec and its name, when of equal values, are one profile
+                group["data"] = {**group["data"], "realism": group["data"]["realism_values"]}
             groups.setdefault(stable_hash(group), []).append(r)
     rows = []
     for rs in groups.values():
@@ -800,10 +805,10 @@ def write_report(out: Path, names: Sequence[str] | None = None, report_dir: Path
     index = report_dir / "index.html"
     index.write_text(_html(reports, paper))
     return {"dir": report_dir, "index": index, "studies": [r.name for r in reports],
-            "claims": [c for r in reports for c in r.claims]}
+            "claims": [c for r in reports for c in r.claims], "reports": reports}
 
 
-_CSS = """body{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222}
+PAGE_CSS = """body{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222}
 table{border-collapse:collapse;font-size:13px;margin:1em 0}td,th{border:1px solid #ccc;padding:3px 7px;text-align:right}
 td:first-child,th:first-child{text-align:left}th{background:#eef}.header{background:#fff6dd;padding:.5em 1em;
 font-size:13px}.holds{color:#176}.does-not-hold{color:#a22}.partly{color:#a60}.tie{color:#666}img{max-width:100%}"""
@@ -812,7 +817,7 @@ font-size:13px}.holds{color:#176}.does-not-hold{color:#a22}.partly{color:#a60}.t
 def _html(reports: Sequence[StudyReport], paper: Mapping[str, Any]) -> str:
     esc = html.escape
     parts = ["<!doctype html><html><head><meta charset='utf-8'><title>connector-bc: the paper's studies in the twin"
-             f"</title><style>{_CSS}</style></head><body>",
+             f"</title><style>{PAGE_CSS}</style></head><body>",
              "<h1>The paper's studies in the MuJoCo twin</h1>"]
     if reports:
         parts.append("<div class='header'>" + "<br>".join(esc(x) for x in reports[0].manifest["header"]) + "</div>")
@@ -847,4 +852,4 @@ def _html(reports: Sequence[StudyReport], paper: Mapping[str, Any]) -> str:
     return "\n".join(parts)
 
 
-__all__ = ["RENDERERS", "Claim", "Table", "load_manifests", "paper_values", "spearman", "write_report"]
+__all__ = ["RENDERERS", "Claim", "StudyReport", "Table", "load_manifests", "paper_values", "spearman", "write_report"]
