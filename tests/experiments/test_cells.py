@@ -90,7 +90,8 @@ def test_cpu_backbones_and_paper_backbones():
     cpu = stage_cells("backbones")
     assert {(c.vision, c.readout, c.data.image_size) for c in cpu} == {
         ("small_cnn", "spatial_softmax", 96), ("small_cnn", "flatten", 96), ("small_cnn", "gap", 96),
-        ("resnet18", None, 64)}
+        *((name, None, 64) for name in ("mobilenet_v3_small", "shufflenet_v2_x0_5", "squeezenet1_1", "mnasnet0_5",
+                                        "regnet_x_400mf", "resnet18"))}
     assert {(c.history, c.horizon) for c in cpu} == {(5, 1)}
     paper = stage_cells("backbones", SCALES["paper"])
     assert len(paper) == 25 * 3 and {c.data.image_size for c in paper} == {224}

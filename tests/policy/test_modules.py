@@ -180,3 +180,14 @@ def test_every_preset_field_is_overridable_from_the_cli():
     assert (cfg.head.name, cfg.sensor.rocket_seed, cfg.history, cfg.lr) == ("transformer_full", 3, 4, 3e-4)
     assert cfg.image_size == 224  # untouched fields keep the preset's value
     assert PolicyNetwork(dataclasses.replace(cfg, image_size=32)).vision.out_features == 16 * 8 * 8
+
+
+@pytest.mark.parametrize("name, features", [("mobilenet_v3_small", 1024), ("shufflenet_v2_x0_5", 1024),
+                                            ("squeezenet1_1", 512), ("mnasnet0_5", 1280), ("regnet_x_400mf", 400)])
+def test_table1_subset_backbones_take_k_frames_at_64_px(name, features):
+    from connector_bc.policy.vision import TORCHVISION_BACKBONES, vision_spec
+
+    vis = build_vision_backbone(VisionConfig(name), 5, 64)
+    assert vis(torch.randn(2, 5, 64, 64)).shape == (2, features) and vis.out_features == features
+    assert vis.net.get_submodule(vision_spec(name).stem).in_channels == 5
+    assert name not in TORCHVISION_BACKBONES  # the paper's 25 stay the paper's

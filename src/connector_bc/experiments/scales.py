@@ -14,9 +14,8 @@ another.
 ``cpu`` backbones (Table I): torchvision models train at 37-57 samples/s at 96 px on the 2-core dev
 box versus ~350-500 for small_cnn (policy/presets.py), so the 25-model sweep (75 cells of hours
 each) is out of reach. The ``cpu`` table compares the three small_cnn readouts (spatial_softmax,
-flatten, gap) and adds one torchvision CNN, resnet18, at 64 px (about 2.25x fewer FLOPs than at
-96 px; an estimated 20-30 min of training per cell, so its 3 cells add about 1.5 h), on its own
-64 px dataset. All other protocol numbers (seeds, J, N, epochs, lr, batch, val-MSE selection,
+flatten, gap) and :data:`TABLE1_SUBSET`, six torchvision CNNs of different families with the lowest
+FLOPs (issue 15), at 64 px (about 2.25x fewer FLOPs than at 96 px) on their own 64 px dataset. All other protocol numbers (seeds, J, N, epochs, lr, batch, val-MSE selection,
 grids, k and h of each study) are the paper's.
 """
 
@@ -24,6 +23,11 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
+
+
+TABLE1_SUBSET: tuple[str, ...] = ("mobilenet_v3_small", "shufflenet_v2_x0_5", "squeezenet1_1", "mnasnet0_5",
+                                   "regnet_x_400mf", "resnet18")
+"""The ``cpu`` scale's torchvision rows of Table I (issue 15): the lowest-FLOP model of six families."""
 
 
 @dataclass(frozen=True)
@@ -144,13 +148,14 @@ SCALES: dict[str, Scale] = {
     "cpu": Scale(
         name="cpu", preset="cpu", image_size=96, vision=None, pretrained=None,
         backbones=(Backbone("small_cnn", "spatial_softmax"), Backbone("small_cnn", "flatten"),
-                   Backbone("small_cnn", "gap"), Backbone("resnet18", image_size=64)),
+                   Backbone("small_cnn", "gap"), *(Backbone(name, image_size=64) for name in TABLE1_SUBSET)),
         reductions=(
             "vision backbone small_cnn 32-64-64-64 with a spatial-softmax readout (the `cpu` preset) "
             "instead of regnet_x_3_2gf, randomly initialised",
             "96 x 96 px images instead of 224 x 224",
-            "Table I: small_cnn with its three readouts (spatial_softmax, flatten, gap) and resnet18 at 64 px "
-            "(random init) instead of the 25 pretrained torchvision backbones",
+            "Table I: small_cnn with its three readouts (spatial_softmax, flatten, gap) and a subset of six "
+            "low-FLOP torchvision backbones of different families (" + ", ".join(TABLE1_SUBSET) + ") at 64 px, "
+            "randomly initialised (no weights can be downloaded), instead of the 25 pretrained backbones at 224 px",
             "Table IV: 108 demos (3x6x6) and N = 10 per connector instead of 300 (3x10x10) and N = 30, as the "
             "car-door studies (a 300-demo cell costs about 2x as much)",
         ),

@@ -4,7 +4,7 @@ the rollout runtime and ONNX export.
 =====================  ===========================================================
 module                 contents
 =====================  ===========================================================
-``vision``             VisionConfig, VISION_BACKBONES (25 torchvision + small_cnn)
+``vision``             VisionConfig, VISION_BACKBONES (25 torchvision + small_cnn + the CPU Table I subset)
 ``sensor``             SensorConfig, SENSOR_BACKBONES (feedforward, lstm, cnn1d, rocket)
 ``heads``              HeadConfig, ACTION_HEADS (feedforward, transformer_encoder/full)
 ``model``              PolicyConfig, PolicyNetwork, POLICY_KINDS, build_network, count_parameters

@@ -1,4 +1,5 @@
-"""Vision backbones: the 25 torchvision classifiers of the paper's Table I plus a small CPU CNN.
+"""Vision backbones: the 25 torchvision classifiers of the paper's Table I, a small CPU CNN, and
+five small torchvision classifiers for the CPU subset of Table I (``in_table1=False``).
 
 Every backbone maps the k stacked, z-normalised grayscale frames ``(B, k, H, W)`` to a feature
 vector ``(B, F)``; ``out_features`` is F.
@@ -57,6 +58,11 @@ class VisionSpec:
     classifier: str = ""  # dotted path of the final Linear, replaced by Identity
     patch: int = 1  # image_size must be a multiple of this (ViT patch size)
     build: Callable[[VisionConfig, int, int], VisionBackbone] | None = None  # custom builders
+    pooled_features: int = 0
+    """For a classifier without a final Linear (SqueezeNet's is a 1x1 conv): the channels it sees;
+    the classifier is replaced by global average pooling instead of Identity."""
+    in_table1: bool = True
+    """One of the paper's 25 Table I backbones (False: the CPU subset's small models, issue 15)."""
 
 
 @dataclass
@@ -129,10 +135,20 @@ VISION_BACKBONES: dict[str, VisionSpec] = {
     "r2plus1d_18": VisionSpec("video", **_VIDEO_RESNET),
     "swin3d_t": VisionSpec("video", stem="patch_embed.proj", classifier="head"),
     "small_cnn": VisionSpec("custom", build=_build_small_cnn),
+    # The CPU Table I subset (issue 15): the lowest-FLOP torchvision classifiers of other families.
+    "mobilenet_v3_small": VisionSpec("image", stem="features.0.0", classifier="classifier.3", in_table1=False),
+    "shufflenet_v2_x0_5": VisionSpec("image", stem="conv1.0", classifier="fc", in_table1=False),
+    "squeezenet1_1": VisionSpec("image", stem="features.0", classifier="classifier", pooled_features=512,
+                                in_table1=False),
+    "mnasnet0_5": VisionSpec("image", stem="layers.0", classifier="classifier.1", in_table1=False),
+    "regnet_x_400mf": VisionSpec("image", **_REGNET, in_table1=False),
 }
-"""name -> spec. The 25 torchvision names of Table I plus ``small_cnn``."""
+"""name -> spec. The 25 torchvision names of Table I, ``small_cnn``, and five small torchvision
+models for the CPU subset of Table I."""
 
-TORCHVISION_BACKBONES: tuple[str, ...] = tuple(n for n, s in VISION_BACKBONES.items() if s.kind != "custom")
+TORCHVISION_BACKBONES: tuple[str, ...] = tuple(n for n, s in VISION_BACKBONES.items()
+                                               if s.kind != "custom" and s.in_table1)
+"""The paper's 25 Table I backbones, in its order."""
 
 
 def vision_spec(name: str) -> VisionSpec:
@@ -243,10 +259,14 @@ class TorchvisionBackbone(VisionBackbone):
             _require_cached(cfg.name, weights)
         net = get_model(cfg.name, weights=weights, **kwargs)
         head = net.get_submodule(spec.classifier)
-        if not isinstance(head, nn.Linear):
+        if spec.pooled_features:  # the model flattens what its classifier returns: pooled features
+            self.out_features = spec.pooled_features
+            _set_submodule(net, spec.classifier, nn.AdaptiveAvgPool2d(1))
+        elif not isinstance(head, nn.Linear):
             raise TypeError(f"{cfg.name}.{spec.classifier} is {type(head).__name__}, expected Linear")
-        self.out_features = head.in_features
-        _set_submodule(net, spec.classifier, nn.Identity())
+        else:
+            self.out_features = head.in_features
+            _set_submodule(net, spec.classifier, nn.Identity())
         self.video = spec.kind == "video"
         adapt_stem(net, spec.stem, 1 if self.video else frames, from_rgb_mean=weights is not None)
         self.net = net
