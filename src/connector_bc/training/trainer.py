@@ -219,7 +219,8 @@ def train_run(cfg: TrainConfig, seed: int, out: Path) -> dict[str, Any]:
     policy = BCPolicy(config, train_set.stats).to(device)
     if base is not None:
         policy.network.load_state_dict(base.network.state_dict())
-    optimizer = torch.optim.Adam(policy.network.parameters(), lr=config.lr)
+    # fused: one kernel for all parameters; the per-tensor loop took ~10 ms of a ~95 ms step on one CPU thread
+    optimizer = torch.optim.Adam(policy.network.parameters(), lr=config.lr, fused=device.type in ("cpu", "cuda"))
 
     out.mkdir(parents=True, exist_ok=True)
     last_dir, best_dir = out / "last", out / "best"
