@@ -138,3 +138,14 @@ def test_a_realism_profile_is_keyed_by_its_values(monkeypatch):
     changed = realism.PROFILES["hardware"].with_values("ft", noise_force=1.5)
     monkeypatch.setitem(realism.PROFILES, "hardware", changed)
     assert cell.key != before and spec.name != explicit.name
+
+
+def test_backbones_override_runs_a_subset_and_says_so():
+    cpu = SCALES["cpu"]
+    subset = cpu.with_overrides(backbones=("small_cnn", "squeezenet1_1"))
+    assert [b.label for b in subset.backbone_rows()] == ["small_cnn / spatial_softmax", "small_cnn / flatten",
+                                                         "small_cnn / gap", "squeezenet1_1 / 64px"]
+    assert "not run: mobilenet_v3_small / 64px" in subset.reductions[-1]
+    assert {c.key for c in stage_cells("backbones", subset)} < {c.key for c in stage_cells("backbones")}
+    with pytest.raises(ValueError, match="foo not in the scale's Table I rows; known: small_cnn"):
+        cpu.with_overrides(backbones=("foo",))

@@ -54,6 +54,9 @@ class StudyArgs:
     --realism.FACTOR on|off. Use a separate --out per profile: the report tables are per study."""
     random_init: bool = False
     """paper scale: random-init backbones instead of pretrained weights (printed as a reduction)."""
+    backbones: str | None = None
+    """Comma-separated vision backbones: run only these rows of Table I (the backbones study), e.g.
+    small_cnn,squeezenet1_1; the rest are listed as not run in the report header. Default: all."""
     dry_run: bool = False
     """List the missing cells (of every stage that can be planned from the results so far); run nothing."""
     report: bool = True
@@ -70,6 +73,10 @@ class ReportArgs:
     profile, e.g. docs/results/studies): then one page lines the profiles up beside the paper."""
     to: Path | None = None
     """Where to write the report; default: DIR/report."""
+
+
+def _names(text: str | None) -> tuple[str, ...] | None:
+    return None if text is None else tuple(n.strip() for n in text.split(",") if n.strip())
 
 
 def _seeds(text: str | None) -> tuple[int, ...] | None:
@@ -122,7 +129,8 @@ def run(argv: list[str], prog: str, name: str) -> int:
     args = tyro.cli(StudyArgs, args=argv, prog=prog)
     try:
         scale = get_scale(args.scale).with_overrides(seeds=_seeds(args.seeds), trials=args.trials,
-                                                     random_init=args.random_init, realism=args.realism)
+                                                     random_init=args.random_init, realism=args.realism,
+                                                     backbones=_names(args.backbones))
         studies = resolve_studies(name)
     except ValueError as exc:
         print(f"{prog}: {exc}", file=sys.stderr)

@@ -101,11 +101,23 @@ class Scale:
         return self.backbones if self.backbones is not None else _torchvision_backbones()
 
     def with_overrides(self, *, seeds: tuple[int, ...] | None = None, trials: int | None = None,
-                       random_init: bool = False, realism: str | None = None) -> Scale:
-        """The scale with the command line's --seeds / --trials / --random-init; each departure
-        from the paper is added to ``reductions``."""
+                       random_init: bool = False, realism: str | None = None,
+                       backbones: tuple[str, ...] | None = None) -> Scale:
+        """The scale with the command line's --seeds / --trials / --random-init / --backbones; each
+        departure from the paper is added to ``reductions``."""
         changes: dict = {}
         notes = list(self.reductions)
+        if backbones is not None:
+            rows = self.backbone_rows()
+            unknown = sorted(set(backbones) - {b.vision for b in rows})
+            if unknown or not backbones:
+                raise ValueError(f"--backbones {','.join(backbones)!r}: {', '.join(unknown) or 'none given'} not "
+                                 f"in the scale's Table I rows; known: {', '.join(dict.fromkeys(b.vision for b in rows))}")
+            kept = tuple(b for b in rows if b.vision in backbones)
+            if len(kept) < len(rows):  # a compute budget, not the protocol: said in the header
+                changes["backbones"] = kept
+                left = [b.label for b in rows if b not in kept]
+                notes.append(f"Table I: only {', '.join(b.label for b in kept)} run; not run: {', '.join(left)}")
         if seeds is not None and tuple(seeds) != self.seeds:
             changes["seeds"] = tuple(seeds)
             notes.append(f"seeds {','.join(map(str, seeds))} instead of {','.join(map(str, self.seeds))}")
