@@ -115,3 +115,11 @@ def test_a_round_hands_out_the_longest_cells_first(tmp_path, fake_backend):
     assert demos == sorted(demos, reverse=True) and demos[:3] == [300, 300, 300]
     assert [c.seed for c in backend.ran[:3]] == [0, 1, 2]  # stable: ties keep the plan's order
     assert backend.ran[-1].kind == "baseline"  # trains nothing, so it fills the end of the round
+
+
+def test_rows_runs_only_the_matching_rows_and_the_manifest_lists_the_rest(tmp_path, fake_backend):
+    backend = fake_backend()
+    run_studies("sensor", CPU, Paths(tmp_path), backend, rows=["lstm", "rock*"])
+    assert {c.sensor for c in backend.ran} == {"lstm", "rocket"} and len(backend.ran) == 6
+    manifest = json.loads((tmp_path / "studies" / "sensor.json").read_text())
+    assert manifest["cells_total"] == 12 and manifest["cells_done"] == 6 and not manifest["complete"]

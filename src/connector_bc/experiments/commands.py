@@ -57,6 +57,9 @@ class StudyArgs:
     backbones: str | None = None
     """Comma-separated vision backbones: run only these rows of Table I (the backbones study), e.g.
     small_cnn,squeezenet1_1; the rest are listed as not run in the report header. Default: all."""
+    rows: str | None = None
+    """Comma-separated shell patterns: run only the cells of the rows they match, e.g. --rows
+    'hardware - *' for the realism study's ablations (the report lists the rest as missing)."""
     dry_run: bool = False
     """List the missing cells (of every stage that can be planned from the results so far); run nothing."""
     report: bool = True
@@ -154,7 +157,7 @@ def run(argv: list[str], prog: str, name: str) -> int:
     try:
         summary = run_studies([s.name for s in studies], scale, Paths(args.out, args.work), backend,
                               command=command, device=args.device, dry_run=args.dry_run,
-                              after_cell=render if args.report else None)
+                              after_cell=render if args.report else None, rows=_names(args.rows))
     except KeyboardInterrupt:
         print(f"{prog}: stopped; finished cells are kept and training runs resume. Continue with: {command}",
               file=sys.stderr)

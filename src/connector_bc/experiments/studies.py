@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+from fnmatch import fnmatchcase as fnmatch
 import math
 import sys
 import time
@@ -479,14 +480,16 @@ def write_manifest(paths: Paths, state: StudyState, scale: Scale, command: str, 
 
 def run_studies(names: Sequence[str] | str, scale: Scale, paths: Paths, backend: Any, *, command: str = "",
                 device: str = "auto", dry_run: bool = False,
-                after_cell: Callable[[], None] | None = None) -> dict[str, Any]:
+                after_cell: Callable[[], None] | None = None, rows: Sequence[str] | None = None) -> dict[str, Any]:
     """Run the studies' missing cells round by round and write their manifests.
 
     ``after_cell`` is called after each finished cell, once the manifests are updated (the command
     re-renders the report there, so results can be committed as they complete).
     Returns ``{"studies": {name: manifest path}, "ran": n, "skipped": n, "failed": {key: error}}``.
     A failed cell is logged and left missing (a re-run retries it); a stage that needs it is
-    blocked and reported.
+    blocked and reported. ``rows`` (shell-style patterns, e.g. ``"hardware - *"``) runs only the
+    entries whose row matches one (entries without a row always run); the manifests still list every
+    entry, so the report shows the rest as missing.
     """
     studies = resolve_studies(names if isinstance(names, str) else ",".join(names))
     states = [StudyState(s) for s in studies]
@@ -497,6 +500,8 @@ def run_studies(names: Sequence[str] | str, scale: Scale, paths: Paths, backend:
     round_ = 0
     while any(round_ < len(s.study.stages) for s in states):
         entries = plan_round(states, scale, results, round_)
+        if rows is not None:
+            entries = [e for e in entries if "row" not in e.role or any(fnmatch(str(e.role["row"]), p) for p in rows)]
         cells = {e.cell.key: e.cell for e in entries}
         # A later round re-plans cells an earlier one had (the h sweep's h = 1 cells are the k
         # sweep's): those are in `results` already, so each cell is read and counted once.
