@@ -65,6 +65,8 @@ def test_the_claims_summary_has_a_verdict_per_profile(written):
     page = written["index"].read_text()
     summary = page[page.index("id='claims'"):]
     assert summary.count("<tr>") == len(rows) + 1 and "not run" in summary
+    claims_md = (written["index"].parent / "claims.md").read_text()
+    assert claims_md.count("\n") == len(rows) + 2 and "| `ideal` | `hardware` |" in claims_md
 
 
 def test_the_page_links_every_folder_report_and_figure(written):

@@ -176,7 +176,18 @@ def render(root: Path, to: Path | None = None) -> dict[str, Any]:
     parts.append("</tbody></table></body></html>")
     index = to / "index.html"
     index.write_text("\n".join(parts))
+    (to / "claims.md").write_text(claims_markdown(labels, claims))
     return {"index": index, "folders": folders, "claims": claims, "labels": labels}
 
 
-__all__ = ["claims_table", "load_folders", "merged_table", "render", "study_folders"]
+def claims_markdown(labels: Sequence[str], claims: Sequence[Mapping[str, Any]]) -> str:
+    """The summary of claims as a markdown table (what the README quotes), verdicts only."""
+    lines = ["| claim of the paper (source) | " + " | ".join(f"`{label}`" for label in labels) + " |",
+             "|---|" + "---|" * len(labels)]
+    for row in claims:
+        verdicts = [row[label].verdict if label in row else "not run" for label in labels]
+        lines.append(f"| {row['paper']} ({row['source']}) | " + " | ".join(verdicts) + " |")
+    return "\n".join(lines) + "\n"
+
+
+__all__ = ["claims_markdown", "claims_table", "load_folders", "merged_table", "render", "study_folders"]
