@@ -123,3 +123,12 @@ def test_rows_runs_only_the_matching_rows_and_the_manifest_lists_the_rest(tmp_pa
     assert {c.sensor for c in backend.ran} == {"lstm", "rocket"} and len(backend.ran) == 6
     manifest = json.loads((tmp_path / "studies" / "sensor.json").read_text())
     assert manifest["cells_total"] == 12 and manifest["cells_done"] == 6 and not manifest["complete"]
+
+
+def test_rows_still_counts_the_done_cells_of_the_other_rows(tmp_path, fake_backend):
+    run_studies("heads", CPU, Paths(tmp_path), fake_backend())  # its feedforward row is the sensor study's
+    backend = fake_backend()
+    run_studies("sensor", CPU, Paths(tmp_path), backend, rows=["lstm"])
+    assert {c.sensor for c in backend.ran} == {"lstm"}
+    manifest = json.loads((tmp_path / "studies" / "sensor.json").read_text())
+    assert manifest["cells_done"] == 3 + 3 and manifest["cells_total"] == 12

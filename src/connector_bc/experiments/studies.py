@@ -500,8 +500,6 @@ def run_studies(names: Sequence[str] | str, scale: Scale, paths: Paths, backend:
     round_ = 0
     while any(round_ < len(s.study.stages) for s in states):
         entries = plan_round(states, scale, results, round_)
-        if rows is not None:
-            entries = [e for e in entries if "row" not in e.role or any(fnmatch(str(e.role["row"]), p) for p in rows)]
         cells = {e.cell.key: e.cell for e in entries}
         # A later round re-plans cells an earlier one had (the h sweep's h = 1 cells are the k
         # sweep's): those are in `results` already, so each cell is read and counted once.
@@ -512,7 +510,14 @@ def run_studies(names: Sequence[str] | str, scale: Scale, paths: Paths, backend:
         # Longest first: a pool that ends a round on a long cell leaves its other workers idle
         # (the demos study's m = 300 cells are ~30x its m = 10 cells). The sort is stable.
         missing = sorted((c for k, c in cells.items() if k not in results), key=estimated_cost, reverse=True)
-        _log(f"round {round_ + 1}: {len(cells)} cells, {len(cells) - len(missing)} done, {len(missing)} to run"
+        skipped_rows = 0
+        if rows is not None:  # the other rows' cells stay planned (and counted), but are not run
+            wanted = {e.cell.key for e in entries
+                      if "row" not in e.role or any(fnmatch(str(e.role["row"]), p) for p in rows)}
+            skipped_rows = sum(c.key not in wanted for c in missing)
+            missing = [c for c in missing if c.key in wanted]
+        _log(f"round {round_ + 1}: {len(cells)} cells, {len(cells) - len(missing) - skipped_rows} done, "
+             f"{len(missing)} to run" + (f", {skipped_rows} outside --rows" if skipped_rows else "")
              + (f" on {backend.describe()}" if missing and not dry_run else ""))
         if dry_run:
             for cell in missing:
