@@ -510,9 +510,15 @@ def _describe(config: Mapping[str, Any]) -> str:
     return " ".join(parts)
 
 
+def _profile_values(data: Mapping[str, Any]) -> str:
+    """A dataset's profile by its values (a name's defaults may move, and a spelled-out spec of equal
+    values is the same profile)."""
+    return data.get("realism_values") or data.get("realism", "ideal")
+
+
 def _dataset_label(data: Mapping[str, Any]) -> str:
     # The profile names the data too: under another profile the validation demos differ, so their MSEs do not compare.
-    realism = data.get("realism_values") or data.get("realism", "ideal")  # by value: a name's defaults may move
+    realism = _profile_values(data)
     return (f"{data['connector']}/{data['setup']} {data['grid'].replace(',', 'x')} {data['image_size']}px N={data['val']}"
             + ("" if realism == "ideal" else f" {realism}"))
 
@@ -522,8 +528,7 @@ def report_mse_vs_success(manifest, results, paper, out: Path) -> StudyReport:
     for r in results.values():
         if r["kind"] == "bc":
             group = {k: v for k, v in r["config"].items() if k != "seed"}
-            if "realism_values" in group["data"]:  # a spelled-out spec and its name, when of equal values, are one profile
-                group["data"] = {**group["data"], "realism": group["data"]["realism_values"]}
+            group["data"] = {**group["data"], "realism": _profile_values(group["data"])}
             groups.setdefault(stable_hash(group), []).append(r)
     rows = []
     for rs in groups.values():

@@ -15,8 +15,9 @@ another.
 box versus ~350-500 for small_cnn (policy/presets.py), so the 25-model sweep (75 cells of hours
 each) is out of reach. The ``cpu`` table compares the three small_cnn readouts (spatial_softmax,
 flatten, gap) and :data:`TABLE1_SUBSET`, six torchvision CNNs of different families with the lowest
-FLOPs (issue 15), at 64 px (about 2.25x fewer FLOPs than at 96 px) on their own 64 px dataset. All other protocol numbers (seeds, J, N, epochs, lr, batch, val-MSE selection,
-grids, k and h of each study) are the paper's.
+FLOPs (issue 15), at 64 px (about 2.25x fewer FLOPs than at 96 px) on their own 64 px dataset. All
+other protocol numbers (seeds, J, N, epochs, lr, batch, val-MSE selection, grids, k and h of each
+study) are the paper's.
 """
 
 from __future__ import annotations

@@ -23,12 +23,12 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-from fnmatch import fnmatchcase as fnmatch
 import math
 import sys
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
+from fnmatch import fnmatchcase as fnmatch
 from pathlib import Path
 from typing import Any
 

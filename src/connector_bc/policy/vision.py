@@ -319,9 +319,9 @@ class SmallCNN(VisionBackbone):
             self.out_features = prev
 
     def forward(self, images: torch.Tensor) -> torch.Tensor:
-        # channels-last input: oneDNN's convolution backward is ~30 % faster on one CPU thread at the
-        # cpu preset's batch of 8 (benchmarks/train_step_speed.py), inference is unchanged, and the
-        # weights keep the default layout (safetensors stores contiguous tensors only).
+        # channels-last input: a forward + backward is 1.21x as fast on one CPU thread at the cpu
+        # preset's batch of 8 (benchmarks/train_step_speed.py, quiet dev VM); inference is
+        # unchanged, and the weights keep the default layout (safetensors stores contiguous tensors only).
         images = images.contiguous(memory_format=torch.channels_last)
         return self.readout(self.convs(images))  # (B, k, H, W) -> (B, C', h', w') -> (B, F)
 

@@ -219,7 +219,8 @@ def train_run(cfg: TrainConfig, seed: int, out: Path) -> dict[str, Any]:
     policy = BCPolicy(config, train_set.stats).to(device)
     if base is not None:
         policy.network.load_state_dict(base.network.state_dict())
-    # fused: one kernel for all parameters; the per-tensor loop took ~10 ms of a ~95 ms step on one CPU thread
+    # fused: one kernel for all parameters; 1.37 ms a step against the per-tensor loop's 6.49 on one CPU thread
+    # (benchmarks/train_step_speed.py, quiet dev VM)
     optimizer = torch.optim.Adam(policy.network.parameters(), lr=config.lr, fused=device.type in ("cpu", "cuda"))
 
     out.mkdir(parents=True, exist_ok=True)
