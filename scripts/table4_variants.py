@@ -21,10 +21,11 @@ results land in OUT/cells/<key>.json, one file per cell, as soon as each finishe
 
 from __future__ import annotations
 
+import signal
 import sys
 from pathlib import Path
 
-from connector_bc.experiments.backends import LocalBackend
+from connector_bc.experiments.backends import LocalBackend, raise_terminated
 from connector_bc.experiments.cells import CellContext, Paths
 from connector_bc.experiments.scales import get_scale
 from connector_bc.experiments.studies import POSITIONING_SETUP, bc_cell, dataset
@@ -65,7 +66,14 @@ def main(argv: list[str]) -> None:
         print(cell.data.connector, cell.seed, cell.key, f"k={cell.history} h={cell.horizon} head={cell.head}",
               "SR", rate, "error", error, flush=True)
 
-    LocalBackend(workers=workers, threads=1).run(cells, CellContext(paths=Paths(out, work), device="cpu", threads=1), done)
+    # SIGTERM must take the backend's stop path (as `connector-bc study` does): by default it kills
+    # this driver only and leaves its spawned workers training on.
+    signal.signal(signal.SIGTERM, raise_terminated)
+    try:
+        LocalBackend(workers=workers, threads=1).run(cells, CellContext(paths=Paths(out, work), device="cpu", threads=1),
+                                                     done)
+    except KeyboardInterrupt:
+        raise SystemExit("table4_variants: stopped; finished cells are kept and training runs resume") from None
 
 
 if __name__ == "__main__":

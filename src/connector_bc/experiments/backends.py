@@ -45,7 +45,13 @@ class Backend(Protocol):
 
 
 class StudyTerminated(KeyboardInterrupt):
-    """The driver got SIGTERM (raised by the command's handler)."""
+    """The driver got SIGTERM (raised by :func:`raise_terminated`, the drivers' handler)."""
+
+
+def raise_terminated(signum, frame) -> None:
+    """SIGTERM handler of a driver: turns the signal into :class:`StudyTerminated`, so that the
+    local backend forwards SIGINT to its workers (they save a resumable state) before it stops."""
+    raise StudyTerminated
 
 
 def _limit_threads(threads: int) -> None:

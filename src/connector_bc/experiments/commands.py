@@ -123,7 +123,7 @@ def report(argv: list[str], prog: str) -> int:
 
 
 def run(argv: list[str], prog: str, name: str) -> int:
-    from connector_bc.experiments.backends import LocalBackend, RayBackend, default_workers
+    from connector_bc.experiments.backends import LocalBackend, RayBackend, default_workers, raise_terminated
     from connector_bc.experiments.cells import Paths
     from connector_bc.experiments.report import write_report
     from connector_bc.experiments.scales import get_scale
@@ -153,7 +153,7 @@ def run(argv: list[str], prog: str, name: str) -> int:
         except Exception as exc:  # noqa: BLE001 - a report bug must not stop the cells
             print(f"{prog}: report failed ({type(exc).__name__}: {exc}); the cells are safe", file=sys.stderr)
 
-    previous = signal.signal(signal.SIGTERM, _terminate)
+    previous = signal.signal(signal.SIGTERM, raise_terminated)
     try:
         summary = run_studies([s.name for s in studies], scale, Paths(args.out, args.work), backend,
                               command=command, device=args.device, dry_run=args.dry_run,
@@ -179,12 +179,6 @@ def run(argv: list[str], prog: str, name: str) -> int:
             print(f"  {key}: {error}", file=sys.stderr)
         return 1
     return 0
-
-
-def _terminate(signum, frame) -> None:
-    from connector_bc.experiments.backends import StudyTerminated
-
-    raise StudyTerminated
 
 
 def study(argv: list[str], prog: str) -> int:
