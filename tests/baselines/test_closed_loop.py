@@ -118,6 +118,7 @@ def test_tune_baseline_command_writes_a_loadable_config(tmp_path, capsys):
                          prog="connector-bc tune-baseline") == 0
     report = json.loads(out.read_text())
     assert report["validation_seed"] != 0 and len(report["candidates"]) == 2
+    assert report["realism"] == "hardware"  # tuned on the cell it runs on: the commands' default profile
     StrideSearch.from_json(out, load_connector("D"))
     assert "best:" in capsys.readouterr().out
 
@@ -127,3 +128,22 @@ def test_tuning_refuses_the_test_seed():
 
     with pytest.raises(ValueError, match="test seed"):
         tune("stride", StrideSearch, load_connector("D"), "positioning", budget=1, trials=1, seed=0)
+
+
+def test_tuned_configs_are_kept_per_realism_profile(tmp_path):
+    from connector_bc.baselines.tuning import tuned_path
+    from connector_bc.sim.realism import resolve_realism
+
+    assert tuned_path("stride", "D", "positioning", tmp_path).name == "stride_D_positioning.json"
+    assert tuned_path("stride", "D", "positioning", tmp_path, realism="ideal") == tuned_path("stride", "D", "positioning", tmp_path)
+    hardware = tuned_path("stride", "D", "positioning", tmp_path, realism="hardware")
+    assert hardware.name == f"stride_D_positioning_{resolve_realism('hardware').values_id.replace('@', '-')}.json"
+    assert tuned_path("stride", "D", "positioning", tmp_path, realism="hardware:ft=off") != hardware
+
+
+def test_stride_tuned_under_a_profile_without_a_config_names_the_command():
+    from connector_bc.evaluation.controllers import controller_factory
+
+    factory = controller_factory("stride-tuned", "positioning", realism="hardware:ft=off")
+    with pytest.raises(FileNotFoundError, match="--realism hardware:ft=off"):
+        factory(load_connector("D"))

@@ -118,7 +118,12 @@ def test_baseline_uses_the_tuned_stride_when_one_ships(tmp_path, monkeypatch):
     assert tuned.policy == "stride-tuned" and tuned.tuned_sha
     from connector_bc.baselines import tuning
 
-    monkeypatch.setattr(tuning, "tuned_path", lambda *names: tmp_path / "missing.json")
+    # A config tuned under ideal is not the hardware twin's: its own is tuned on the cell it runs on.
+    hardware = DatasetSpec("A", "positioning", "3,10,10", 30, 30, 96, realism="hardware")
+    assert tuning.tuned_path("stride", "A", "positioning", realism="hardware") != \
+        tuning.tuned_path("stride", "A", "positioning")
+    assert stride_baseline(hardware, 30).key != tuned.key
+    monkeypatch.setattr(tuning, "tuned_path", lambda *names, **profile: tmp_path / "missing.json")
     untuned = stride_baseline(car_door_300(CPU), 30)
     assert untuned.policy == "stride" and untuned.tuned_sha is None
     assert BCCell.kind != type(tuned).kind

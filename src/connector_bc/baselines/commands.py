@@ -26,8 +26,10 @@ class TuneBaselineArgs:
     """Validation trials per candidate."""
     seed: int = 20250
     """Seed of the validation poses; must differ from the test seed 0."""
+    realism: str = "hardware"
+    """The realism profile the validation episodes run under (sim/realism.py), as `evaluate`."""
     out: Path | None = None
-    """Where to write the JSON; default: src/connector_bc/baselines/tuned/<policy>_<connector>_<setup>.json."""
+    """Where to write the JSON; default: src/connector_bc/baselines/tuned/<policy>_<connector>_<setup>[_<profile id>].json."""
 
 
 def tune_baseline(argv: list[str], prog: str) -> int:
@@ -41,10 +43,10 @@ def tune_baseline(argv: list[str], prog: str) -> int:
     setup = args.setup or default_setup(spec.name)
     try:
         report = tune(args.policy, BASELINES[args.policy], spec, setup, args.budget, trials=args.trials,
-                      seed=args.seed, progress=True)
+                      seed=args.seed, progress=True, realism=args.realism)
     except ValueError as err:
         raise SystemExit(f"{prog}: {err}") from err
-    out = args.out or tuned_path(args.policy, spec.name, setup)
+    out = args.out or tuned_path(args.policy, spec.name, setup, realism=args.realism)
     save_report(report, out)
     for i, row in enumerate(report["candidates"]):
         steps = row["mean_steps_success"]

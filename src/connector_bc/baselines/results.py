@@ -1,11 +1,12 @@
 """The baselines' results table (docs/results/baselines.md).
 
-``python -m connector_bc.baselines.results [--trials 50] [--tune-budget 8]`` evaluates, on every
+``python -m connector_bc.baselines.results [--realism hardware] [--trials 50] [--tune-budget 8]`` evaluates, on every
 connector and both setups, the default stride search, the default spiral search and the stride
 search tuned for that connector and setup, on the same ``random_start_poses(spec, trials,
-seed=0)`` (the test poses of ``connector-bc evaluate``). The tuned configs are read from
-``baselines/tuned/stride_<connector>_<setup>.json``; a missing one is tuned first on the
-validation poses (seed ``VALIDATION_SEED``). Prints a Markdown table; ``--json`` writes every
+seed=0)`` (the test poses of ``connector-bc evaluate``), under one realism profile. The tuned
+configs are read from ``baselines/tuned/stride_<connector>_<setup>[_<profile id>].json``
+(``tuning.tuned_path``); a missing one is tuned first, under the same profile, on the validation
+poses (seed ``VALIDATION_SEED``). Prints a Markdown table; ``--json`` writes every
 summary.
 """
 
@@ -31,6 +32,8 @@ class ResultsArgs:
     """Validation trials per tuning evaluation."""
     tuned_dir: Path | None = None
     """Where the tuned configs live; default: the package's baselines/tuned/."""
+    realism: str = "hardware"
+    """The realism profile of every episode, tuning included (sim/realism.py), as `evaluate`."""
     policies: tuple[str, ...] = ("stride", "spiral", "stride-tuned")
     """Any of stride, spiral, stride-tuned, blind (the scripted constant push, for reference)."""
     connectors: tuple[str, ...] = ("car_door", "A", "B", "C", "D")
@@ -50,8 +53,13 @@ def main(argv: list[str] | None = None) -> int:
     from connector_bc.baselines.tuning import TUNED_DIR, VALIDATION_SEED, save_report, tune, tuned_path
     from connector_bc.connectors import load_connector
     from connector_bc.evaluation.runner import evaluate_controller, random_start_poses
+    from connector_bc.sim.realism import resolve_realism
     from connector_bc.sim.scripted import BlindController
 
+    try:
+        profile = resolve_realism(args.realism)
+    except ValueError as err:
+        raise SystemExit(f"results: --realism {args.realism!r}: {err}") from err
     tuned_dir = args.tuned_dir or TUNED_DIR
     rows, summaries = [], []
     started = time.time()
@@ -59,10 +67,10 @@ def main(argv: list[str] | None = None) -> int:
         spec = load_connector(name)
         poses = random_start_poses(spec, args.trials, args.seed)
         for setup in args.setups:
-            path = tuned_path("stride", spec.name, setup, tuned_dir)
+            path = tuned_path("stride", spec.name, setup, tuned_dir, realism=profile.spec)
             if "stride-tuned" in args.policies and not path.exists():
                 save_report(tune("stride", StrideSearch, spec, setup, args.tune_budget, trials=args.tune_trials,
-                                 seed=VALIDATION_SEED), path)
+                                 seed=VALIDATION_SEED, realism=profile.spec), path)
             factories = {
                 "stride": lambda s: StrideSearch(s),
                 "spiral": lambda s: SpiralSearch(s),
@@ -76,13 +84,14 @@ def main(argv: list[str] | None = None) -> int:
                 factory = factories[label]
                 t0 = time.time()
                 r = evaluate_controller(factory, spec, setup, poses, image_size=16, seed=args.seed,
-                                        progress=False, label=label)
+                                        progress=False, label=label, realism=profile)
                 r.pop("episodes")
                 summaries.append({"policy": label, "connector": spec.name, "setup": setup, **r})
                 steps = r["mean_steps_success"]
                 rows.append(f"| {spec.name} | {setup} | {label} | {r['successes']}/{r['trials']} | "
                             f"{100 * r['success_rate']:.0f} | {'-' if steps is None else f'{steps:.0f}'} | "
                             f"{_fmt_failures(r['failures'])} | {time.time() - t0:.0f} |")
+    print(f"realism {profile.spec} ({profile.values_id})\n")
     print("| connector | setup | policy | success | SR % | mean steps (succ.) | failures | wall s |")
     print("|---|---|---|---|---|---|---|---|")
     print("\n".join(rows))

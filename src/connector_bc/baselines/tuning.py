@@ -57,10 +57,14 @@ def _rank(result: dict[str, Any]) -> tuple[float, float]:
 
 
 def tune(kind: str, controller_cls: type[SearchController], spec: ConnectorSpec, setup: str, budget: int,
-         trials: int = 20, seed: int = VALIDATION_SEED, progress: bool = False) -> dict[str, Any]:
-    """Spend ``budget`` evaluations of ``trials`` validation poses each; return the report with
-    the best resolved config under ``"config"``."""
+         trials: int = 20, seed: int = VALIDATION_SEED, progress: bool = False,
+         realism: str | None = None) -> dict[str, Any]:
+    """Spend ``budget`` evaluations of ``trials`` validation poses each, under the realism profile
+    ``realism`` (default ideal); return the report with the best resolved config under ``"config"``."""
     from connector_bc.evaluation.runner import evaluate_controller, random_start_poses
+    from connector_bc.sim.realism import resolve_realism
+
+    profile = resolve_realism(realism)
 
     if seed == TEST_SEED:
         raise ValueError(f"tune: seed = {seed} is the test seed of `connector-bc evaluate`; "
@@ -74,7 +78,8 @@ def tune(kind: str, controller_cls: type[SearchController], spec: ConnectorSpec,
     def run(overrides: dict[str, Any]) -> dict[str, Any]:
         config = dataclasses.replace(controller_cls.config_cls(), **overrides)
         result = evaluate_controller(lambda s, cfg=config: controller_cls(s, cfg), spec, setup, poses,
-                                     image_size=16, seed=seed, progress=progress, label=f"{kind} #{len(rows)}")
+                                     image_size=16, seed=seed, progress=progress, label=f"{kind} #{len(rows)}",
+                                     realism=profile)
         rows.append({"overrides": dict(overrides), "success_rate": result["success_rate"],
                      "mean_steps_success": result["mean_steps_success"], "failures": result["failures"]})
         return result
@@ -98,6 +103,8 @@ def tune(kind: str, controller_cls: type[SearchController], spec: ConnectorSpec,
         "policy": kind,
         "connector": spec.name,
         "setup": setup,
+        "realism": profile.spec,
+        "realism_id": profile.values_id,
         "validation_seed": seed,
         "validation_trials": trials,
         "budget": budget,
@@ -110,8 +117,16 @@ def tune(kind: str, controller_cls: type[SearchController], spec: ConnectorSpec,
     }
 
 
-def tuned_path(kind: str, connector: str, setup: str, directory: Path = TUNED_DIR) -> Path:
-    return Path(directory) / f"{kind}_{connector}_{setup}.json"
+def tuned_path(kind: str, connector: str, setup: str, directory: Path = TUNED_DIR, realism: str | None = None) -> Path:
+    """The tuned config of (kind, connector, setup) under a realism profile: a search is tuned on
+    the cell it runs on, so each profile has its own file. Under ideal the name has no suffix (the
+    configs tuned before profiles existed); otherwise it carries the profile's values id, so a
+    recalibrated profile never reads a config tuned under other values."""
+    from connector_bc.sim.realism import resolve_realism
+
+    profile = resolve_realism(realism)
+    suffix = "" if profile.values_id == resolve_realism("ideal").values_id else "_" + profile.values_id.replace("@", "-")
+    return Path(directory) / f"{kind}_{connector}_{setup}{suffix}.json"
 
 
 def save_report(report: dict[str, Any], path: Path) -> None:

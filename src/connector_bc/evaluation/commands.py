@@ -90,12 +90,12 @@ def evaluate(argv: list[str], prog: str) -> int:
         return _evaluate_runs(args, prog)
     spec = load_connector(args.connector or "car_door")
     setup = args.setup or default_setup(spec.name)
-    factory = controller_factory(args.policy, setup, args.residual)
+    factory = controller_factory(args.policy, setup, args.residual, realism=args.realism or COMMAND_REALISM)
     image_size = args.image_size or getattr(factory, "image_size", None) or 64
     if args.workers > 1:
         from connector_bc.evaluation.parallel import ControllerRecipe
 
-        factory = ControllerRecipe(args.policy, setup)  # each worker builds its own controller
+        factory = ControllerRecipe(args.policy, setup, realism=args.realism or COMMAND_REALISM)  # one per worker
     seed = 0 if args.seed is None else args.seed
     poses = random_start_poses(spec, args.trials, seed)
     recorder = _recorder(args)

@@ -26,29 +26,34 @@ def is_run_path(policy: str) -> bool:
     return policy not in _NAMED and Path(policy).exists()
 
 
-def _tuned_stride(setup: str) -> Callable[[ConnectorSpec], Controller]:
+def _tuned_stride(setup: str, realism: str | None) -> Callable[[ConnectorSpec], Controller]:
     from connector_bc.baselines import StrideSearch
     from connector_bc.baselines.tuning import tuned_path
+    from connector_bc.sim.realism import resolve_realism
+
+    profile = resolve_realism(realism)
 
     def factory(spec: ConnectorSpec) -> Controller:
-        path = tuned_path("stride", spec.name, setup)
+        path = tuned_path("stride", spec.name, setup, realism=profile.spec)
         if not path.is_file():
-            raise FileNotFoundError(f"--policy stride-tuned: no tuned config {path}; run "
-                                    f"`connector-bc tune-baseline stride --connector {spec.name} --setup {setup}`")
+            raise FileNotFoundError(f"--policy stride-tuned: no tuned config {path} under --realism {profile.spec}; run "
+                                    f"`connector-bc tune-baseline stride --connector {spec.name} --setup {setup} "
+                                    f"--realism {profile.spec}`")
         return StrideSearch.from_json(path, spec)
 
     return factory
 
 
-def controller_factory(policy: str, setup: str = "positioning",
-                       residual: str | None = None) -> Callable[[ConnectorSpec], Controller]:
-    """A factory ``spec -> Controller``; ``setup`` picks a tuned baseline's config. Unknown names
+def controller_factory(policy: str, setup: str = "positioning", residual: str | None = None,
+                       realism: str | None = None) -> Callable[[ConnectorSpec], Controller]:
+    """A factory ``spec -> Controller``; ``setup`` and ``realism`` (default ideal) pick a tuned
+    baseline's config, which is tuned per profile (baselines/tuning.tuned_path). Unknown names
     list the known ones. ``residual`` (a trained run only): auto | none | PATH, as ``evaluate
     --residual`` (finetune/residual.py); the factory's ``residual`` attribute is the directory used."""
     if residual not in (None, "auto", "none") and not Path(policy).exists():
         raise ValueError(f"--residual {residual}: only for a trained run, not --policy {policy}")
     if policy == "stride-tuned":
-        return _tuned_stride(setup)
+        return _tuned_stride(setup, realism)
     if policy in _NAMED:
         module, attr = _NAMED[policy]
         cls = getattr(importlib.import_module(module), attr)

@@ -46,6 +46,8 @@ class ControllerRecipe:
     """A trained run's ``policy.execution.ExecutionConfig`` (None: receding horizon)."""
     residual: str = "none"
     """A trained run's ``--residual`` (finetune/residual.py): none, auto or a PATH."""
+    realism: str | None = None
+    """Picks a tuned baseline's config with ``setup`` (the profile the trials run under)."""
 
     def __call__(self, spec: ConnectorSpec) -> Controller:
         from connector_bc.evaluation.controllers import controller_factory, is_run_path
@@ -56,7 +58,7 @@ class ControllerRecipe:
 
             run = Path(self.policy)
             return run_controller(load_policy(run), run, self.execution, resolve_residual(run, self.residual))
-        return controller_factory(self.policy, self.setup)(spec)
+        return controller_factory(self.policy, self.setup, realism=self.realism)(spec)
 
 
 def trial_rng_states(seed: int, trials: int) -> list[dict[str, Any]]:

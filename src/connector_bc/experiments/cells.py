@@ -380,7 +380,7 @@ class BaselineCell:
             poses = store.start_poses()["test"][: self.trials]
             spec = load_connector(self.data.connector)
             tick = time.perf_counter()
-            result = evaluate_controller(controller_factory(self.policy, self.data.setup), spec, self.data.setup,
+            result = evaluate_controller(controller_factory(self.policy, self.data.setup, realism=self.data.realism), spec, self.data.setup,
                                          poses, image_size=self.data.image_size, seed=0, progress=False,
                                          label=self.policy, realism=self.data.realism)
         result["poses"] = "dataset test poses"

@@ -119,11 +119,12 @@ def bc_cell(scale: Scale, data: DatasetSpec, seed: int, *, vision: str | None = 
 
 
 def stride_baseline(data: DatasetSpec, trials: int) -> BaselineCell:
-    """The tuned stride search of (connector, setup) when a tuned config ships, else the default
-    stride search. The cell key holds the tuned file's hash, so a re-tuning makes a new cell."""
+    """The tuned stride search of (connector, setup, the data's profile) when a tuned config ships,
+    else the default stride search. The cell key holds the tuned file's hash, so a re-tuning makes a
+    new cell."""
     from connector_bc.baselines.tuning import tuned_path
 
-    path = tuned_path("stride", data.connector, data.setup)
+    path = tuned_path("stride", data.connector, data.setup, realism=data.realism)
     if path.is_file():
         return BaselineCell(data=data, policy="stride-tuned", trials=trials,
                             tuned_sha=hashlib.sha256(path.read_bytes()).hexdigest()[:16])
