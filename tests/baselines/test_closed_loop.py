@@ -147,3 +147,32 @@ def test_stride_tuned_under_a_profile_without_a_config_names_the_command():
     factory = controller_factory("stride-tuned", "positioning", realism="hardware:ft=off")
     with pytest.raises(FileNotFoundError, match="--realism hardware:ft=off"):
         factory(load_connector("D"))
+
+
+def test_baselines_table_runs_under_a_profile_and_resumes_from_its_json(tmp_path, monkeypatch, capsys):
+    from connector_bc.baselines import results
+    from connector_bc.evaluation import runner
+    from connector_bc.sim.realism import resolve_realism
+
+    out = tmp_path / "results.json"
+    argv = ["--realism", "hardware", "--connectors", "D", "--setups", "positioning", "--policies", "blind", "stride",
+            "--trials", "2", "--json", str(out)]
+    assert results.main(argv) == 0
+    records = json.loads(out.read_text())
+    assert [r["policy"] for r in records] == ["blind", "stride"]
+    assert {r["realism_id"] for r in records} == {resolve_realism("hardware").values_id}
+    assert "realism hardware" in capsys.readouterr().out
+    calls = []
+    monkeypatch.setattr(runner, "evaluate_controller", lambda *a, **k: calls.append(a))
+    assert results.main(argv) == 0  # both evaluations are in the JSON: nothing runs again
+    assert calls == [] and json.loads(out.read_text()) == records
+    assert "| D | positioning | stride |" in capsys.readouterr().out
+
+
+def test_baselines_table_names_a_bad_flag():
+    from connector_bc.baselines import results
+
+    with pytest.raises(SystemExit, match="--policies 'strid'"):
+        results.main(["--policies", "strid"])
+    with pytest.raises(SystemExit, match="--realism 'hardwar'"):
+        results.main(["--realism", "hardwar"])

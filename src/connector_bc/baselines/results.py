@@ -7,7 +7,9 @@ seed=0)`` (the test poses of ``connector-bc evaluate``), under one realism profi
 configs are read from ``baselines/tuned/stride_<connector>_<setup>[_<profile id>].json``
 (``tuning.tuned_path``); a missing one is tuned first, under the same profile, on the validation
 poses (seed ``VALIDATION_SEED``). Prints a Markdown table; ``--json`` writes every
-summary.
+summary after each evaluation, and a rerun with the same ``--json`` skips the evaluations it
+already holds (same policy, connector, setup, trials, seed and profile), so an interrupted table
+resumes.
 """
 
 from __future__ import annotations
@@ -39,12 +41,28 @@ class ResultsArgs:
     connectors: tuple[str, ...] = ("car_door", "A", "B", "C", "D")
     setups: tuple[str, ...] = ("car_door", "positioning")
     json: Path | None = None
-    """Write every summary (without the episodes) here."""
+    """Write every summary (without the episodes) here, after each evaluation; a rerun resumes from it."""
+
+
+POLICIES = ("stride", "spiral", "stride-tuned", "blind")
 
 
 def _fmt_failures(failures: dict[str, int]) -> str:
     parts = [f"{mode} {n}" for mode, n in failures.items() if n]
     return ", ".join(parts) if parts else "-"
+
+
+def _same_evaluation(summary: dict, policy: str, connector: str, setup: str, trials: int, seed: int,
+                     realism_id: str) -> bool:
+    return (summary["policy"], summary["connector"], summary["setup"], summary["trials"], summary.get("seed"),
+            summary.get("realism_id")) == (policy, connector, setup, trials, seed, realism_id)
+
+
+def _row(r: dict) -> str:
+    steps = r["mean_steps_success"]
+    return (f"| {r['connector']} | {r['setup']} | {r['policy']} | {r['successes']}/{r['trials']} | "
+            f"{100 * r['success_rate']:.0f} | {'-' if steps is None else f'{steps:.0f}'} | "
+            f"{_fmt_failures(r['failures'])} | {r.get('wall_s', float('nan')):.0f} |")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -56,49 +74,57 @@ def main(argv: list[str] | None = None) -> int:
     from connector_bc.sim.realism import resolve_realism
     from connector_bc.sim.scripted import BlindController
 
+    from tqdm.auto import tqdm
+
+    from connector_bc.experiments.cells import write_json_atomic
+
     try:
         profile = resolve_realism(args.realism)
     except ValueError as err:
         raise SystemExit(f"results: --realism {args.realism!r}: {err}") from err
+    unknown = sorted(set(args.policies) - set(POLICIES))
+    if unknown:
+        raise SystemExit(f"results: --policies {unknown[0]!r}: unknown; known: {', '.join(POLICIES)}")
     tuned_dir = args.tuned_dir or TUNED_DIR
-    rows, summaries = [], []
+    done = json.loads(args.json.read_text()) if args.json and args.json.is_file() else []
+    records = list(done)  # what --json holds: earlier evaluations, then this run's new ones
+    summaries: list[dict] = []
     started = time.time()
-    for name in args.connectors:
+    jobs = [(c, s, p) for c in args.connectors for s in args.setups for p in args.policies]
+    bar = tqdm(jobs, desc=f"baselines ({profile.spec})", unit="evaluation")
+    for name, setup, label in bar:
         spec = load_connector(name)
-        poses = random_start_poses(spec, args.trials, args.seed)
-        for setup in args.setups:
-            path = tuned_path("stride", spec.name, setup, tuned_dir, realism=profile.spec)
-            if "stride-tuned" in args.policies and not path.exists():
-                save_report(tune("stride", StrideSearch, spec, setup, args.tune_budget, trials=args.tune_trials,
-                                 seed=VALIDATION_SEED, realism=profile.spec), path)
-            factories = {
-                "stride": lambda s: StrideSearch(s),
-                "spiral": lambda s: SpiralSearch(s),
-                "stride-tuned": lambda s, p=path: StrideSearch.from_json(p, s),
-                "blind": lambda s: BlindController(s),
-            }
-            unknown = sorted(set(args.policies) - set(factories))
-            if unknown:
-                raise SystemExit(f"results: unknown policy {unknown[0]!r}; known: {', '.join(factories)}")
-            for label in args.policies:
-                factory = factories[label]
-                t0 = time.time()
-                r = evaluate_controller(factory, spec, setup, poses, image_size=16, seed=args.seed,
-                                        progress=False, label=label, realism=profile)
-                r.pop("episodes")
-                summaries.append({"policy": label, "connector": spec.name, "setup": setup, **r})
-                steps = r["mean_steps_success"]
-                rows.append(f"| {spec.name} | {setup} | {label} | {r['successes']}/{r['trials']} | "
-                            f"{100 * r['success_rate']:.0f} | {'-' if steps is None else f'{steps:.0f}'} | "
-                            f"{_fmt_failures(r['failures'])} | {time.time() - t0:.0f} |")
+        bar.set_postfix_str(f"{spec.name} {setup} {label}")
+        previous = [d for d in done if _same_evaluation(d, label, spec.name, setup, args.trials, args.seed,
+                                                           profile.values_id)]
+        if previous:
+            summaries.append(previous[-1])
+            continue
+        path = tuned_path("stride", spec.name, setup, tuned_dir, realism=profile.spec)
+        if label == "stride-tuned" and not path.exists():
+            save_report(tune("stride", StrideSearch, spec, setup, args.tune_budget, trials=args.tune_trials,
+                             seed=VALIDATION_SEED, realism=profile.spec), path)
+        factories = {
+            "stride": lambda s: StrideSearch(s),
+            "spiral": lambda s: SpiralSearch(s),
+            "stride-tuned": lambda s, p=path: StrideSearch.from_json(p, s),
+            "blind": lambda s: BlindController(s),
+        }
+        t0 = time.time()
+        r = evaluate_controller(factories[label], spec, setup, random_start_poses(spec, args.trials, args.seed),
+                                image_size=16, seed=args.seed, progress=False, label=label, realism=profile)
+        r.pop("episodes")
+        summaries.append({"policy": label, "connector": spec.name, "setup": setup, "seed": args.seed,
+                          "realism_id": profile.values_id, "wall_s": time.time() - t0, **r})
+        records.append(summaries[-1])
+        if args.json:  # after each evaluation: an interruption loses at most the one in flight
+            write_json_atomic(args.json, records)
+    bar.close()
     print(f"realism {profile.spec} ({profile.values_id})\n")
     print("| connector | setup | policy | success | SR % | mean steps (succ.) | failures | wall s |")
     print("|---|---|---|---|---|---|---|---|")
-    print("\n".join(rows))
+    print("\n".join(_row(r) for r in summaries))
     print(f"\n{len(summaries)} evaluations of {args.trials} trials, seed {args.seed}, in {time.time() - started:.0f} s")
-    if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(summaries, indent=2))
     return 0
 
 
