@@ -1,6 +1,7 @@
 """The one-page report over a folder of study folders: profiles side by side, the paper once, the claims."""
 
 import dataclasses
+import json
 import re
 from pathlib import Path
 
@@ -31,6 +32,12 @@ def root(tmp_path_factory, fake_backend):
     hardware = dataclasses.replace(cpu, realism="hardware")
     run_studies("sensor", hardware, Paths(root / "cpu-hardware"), fake_backend(_score(True)), command="hardware run")
     run_studies("sensor", SCALES["tiny"], Paths(root / "tiny"), fake_backend(_score(False)), command="smoke")
+    (root / "baselines").mkdir()
+    for profile, sr in (("hardware", 0.3), ("ideal", 0.8)):  # as baselines.results --json writes them
+        records = [{"policy": p, "connector": "car_door", "setup": "car_door", "trials": 50, "success_rate": sr,
+                    "failures": {"jammed": 5, "missed": 0}, "realism": profile} for p in ("stride", "spiral")]
+        records.append({**records[0], "connector": "D", "setup": "positioning"})
+        (root / "baselines" / f"{profile}.json").write_text(json.dumps(records))
     return root
 
 
@@ -83,3 +90,15 @@ def test_cli_renders_a_root_and_names_an_empty_one(root, tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and str(tmp_path) in err and "no studies/ folder" in err
     assert Path(root / "report" / "index.html").is_file()
+
+
+def test_the_baselines_table_lines_up_the_profiles_and_the_papers_stride(written):
+    page = written["index"].read_text()
+    assert "Rule-based baselines" in page and list(written["baselines"]) == ["ideal", "hardware"]
+    body = page.split("id='baselines'")[1].split("</table>")[0]
+    rows = re.findall(r"<tr>(.*?)</tr>", body.split("<tbody>")[1])
+    assert len(rows) == 3
+    cells = [re.findall(r"<td>(.*?)</td>", r) for r in rows]
+    assert cells[0][:3] == ["car_door", "car_door", "stride"]
+    assert cells[0][3] == "80.0" and cells[0][6] == "30.0" and cells[0][5] == "jammed 5" and cells[0][-1] == "76.7"
+    assert cells[2][:3] == ["D", "positioning", "stride"] and cells[2][-1] == "—"  # the paper has no D baseline

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from connector_bc.experiments.baseline_table import BASELINES_FOLDER, baselines_table, load_baselines
 from connector_bc.experiments.report import PAGE_CSS, Claim, Column, StudyReport, Table, paper_values, write_report
 
 HEADLINE = {"mu_sr", "sigma_sr", "seeds", "mu_sr_k", "sigma_sr_k", "seeds_k", "mu_sr_h", "sigma_sr_h", "seeds_h",
@@ -167,6 +168,14 @@ def render(root: Path, to: Path | None = None) -> dict[str, Any]:
             fig = f.reports[name].figure
             if fig is not None:
                 parts.append(f"<p><b>{esc(f.label)}</b><br><img src='{esc(_rel(fig, to))}' alt='{esc(name)} {esc(f.label)}'></p>")
+    baselines = load_baselines(root)
+    if baselines:
+        parts.append("<h2 id='baselines'>Rule-based baselines: stride, tuned stride and spiral search</h2>"
+                     f"<p>{esc(', '.join(f'{label}: {len(r)} evaluations' for label, r in baselines.items()))}, the same "
+                     "test poses per connector and setup (<code>python -m connector_bc.baselines.results --realism P "
+                     f"--json {esc(str(Path(root) / BASELINES_FOLDER))}/P.json</code>); a tuned stride search is tuned "
+                     "under its own profile.</p>")
+        parts.append(baselines_table(baselines).html())
     labels, claims = claims_table(folders)
     parts.append("<h2 id='claims'>Summary: does each claim of the paper hold in the twin?</h2><table><thead><tr>"
                  "<th>claim (source)</th>" + "".join(f"<th>{esc(label)}</th>" for label in labels) + "</tr></thead><tbody>")
@@ -177,7 +186,7 @@ def render(root: Path, to: Path | None = None) -> dict[str, Any]:
     index = to / "index.html"
     index.write_text("\n".join(parts))
     (to / "claims.md").write_text(claims_markdown(labels, claims))
-    return {"index": index, "folders": folders, "claims": claims, "labels": labels}
+    return {"index": index, "folders": folders, "claims": claims, "labels": labels, "baselines": baselines}
 
 
 def claims_markdown(labels: Sequence[str], claims: Sequence[Mapping[str, Any]]) -> str:
