@@ -612,10 +612,9 @@ def _xy_report(manifest, results, paper, out: Path, by: str, title: str) -> Stud
 
 
 def report_realism(manifest, results, paper, out: Path) -> StudyReport:
-    rep = _xy_report(manifest, results, paper, out, "row", manifest.get("title", "realism"))
-    rep.notes.append("Paper (Fig. 3, h = 1): k = 1 30.0 %, k = 10 96.7 %. The ideal row shares its cells with the "
-                     "history-horizon study.")
-    return rep
+    from connector_bc.experiments.realism_report import report_realism as realism  # it builds on this module
+
+    return realism(manifest, results, paper, out)
 
 
 def report_calibration(manifest, results, paper, out: Path) -> StudyReport:
