@@ -54,6 +54,15 @@ def raise_terminated(signum, frame) -> None:
     raise StudyTerminated
 
 
+def _local_worker_init(threads: int) -> None:
+    # A driver started with `&` from a script ignores SIGINT (POSIX), and a spawned worker inherits
+    # the ignore: the stop path's forwarded SIGINT would then never reach the cell, and the pool
+    # would wait for the whole cell to end. The worker takes SIGINT as Ctrl-C, whatever its parent did.
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    _limit_threads(threads)
+
+
 def _limit_threads(threads: int) -> None:
     for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
         os.environ[var] = str(threads)
@@ -97,7 +106,7 @@ class LocalBackend:
         workers = min(self.workers, len(cells))
         pending = list(cells)
         # spawn, not fork: the driver may hold torch / EGL state that must not be forked
-        with ProcessPoolExecutor(max_workers=workers, initializer=_limit_threads,
+        with ProcessPoolExecutor(max_workers=workers, initializer=_local_worker_init,
                                  initargs=(self.threads,), mp_context=multiprocessing.get_context("spawn")) as pool:
             # At most one cell per worker in flight: the executor queues one call beyond its workers,
             # and a queued cell would start (and run to its end) after a stop had interrupted the others.
