@@ -67,16 +67,15 @@ def _row(r: dict) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     args = tyro.cli(ResultsArgs, args=argv)
+    from tqdm.auto import tqdm
+
     from connector_bc.baselines import SpiralSearch, StrideSearch
     from connector_bc.baselines.tuning import TUNED_DIR, VALIDATION_SEED, save_report, tune, tuned_path
     from connector_bc.connectors import load_connector
     from connector_bc.evaluation.runner import evaluate_controller, random_start_poses
+    from connector_bc.experiments.cells import write_json_atomic
     from connector_bc.sim.realism import resolve_realism
     from connector_bc.sim.scripted import BlindController
-
-    from tqdm.auto import tqdm
-
-    from connector_bc.experiments.cells import write_json_atomic
 
     try:
         profile = resolve_realism(args.realism)
