@@ -13,7 +13,7 @@ import signal
 import sys
 import threading
 
-from connector_bc.interrupted import Interrupted
+from connector_bc.interrupted import Interrupted, take_sigint_as_ctrl_c
 
 DEBUG_ENV = "CONNECTOR_BC_DEBUG"
 
@@ -63,8 +63,7 @@ def _interrupt_on_signals() -> None:
     def terminate(signum, frame):
         raise KeyboardInterrupt(signal.Signals(signum).name)
 
-    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
-        signal.signal(signal.SIGINT, signal.default_int_handler)
+    take_sigint_as_ctrl_c()
     if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
         signal.signal(signal.SIGTERM, terminate)
 

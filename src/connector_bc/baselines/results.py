@@ -47,9 +47,10 @@ class ResultsArgs:
 POLICIES = ("stride", "spiral", "stride-tuned", "blind")
 
 
-def _fmt_failures(failures: dict[str, int]) -> str:
-    parts = [f"{mode} {n}" for mode, n in failures.items() if n]
-    return ", ".join(parts) if parts else "-"
+def format_failures(failures: dict[str, int] | None, empty: str = "-") -> str:
+    """"jammed 3, timeout 1": the failure modes that occurred, or ``empty`` when none did."""
+    parts = [f"{mode} {n}" for mode, n in (failures or {}).items() if n]
+    return ", ".join(parts) if parts else empty
 
 
 def _same_evaluation(summary: dict, policy: str, connector: str, setup: str, trials: int, seed: int,
@@ -62,7 +63,7 @@ def _row(r: dict) -> str:
     steps = r["mean_steps_success"]
     return (f"| {r['connector']} | {r['setup']} | {r['policy']} | {r['successes']}/{r['trials']} | "
             f"{100 * r['success_rate']:.0f} | {'-' if steps is None else f'{steps:.0f}'} | "
-            f"{_fmt_failures(r['failures'])} | {r.get('wall_s', float('nan')):.0f} |")
+            f"{format_failures(r['failures'])} | {r.get('wall_s', float('nan')):.0f} |")
 
 
 def main(argv: list[str] | None = None) -> int:

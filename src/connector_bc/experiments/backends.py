@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 from connector_bc.experiments.cells import Cell, CellContext, run_cell
+from connector_bc.interrupted import take_sigint_as_ctrl_c
 
 OnDone = Callable[[Cell, "dict[str, Any] | None", "BaseException | None"], None]
 
@@ -55,11 +56,9 @@ def raise_terminated(signum, frame) -> None:
 
 
 def _local_worker_init(threads: int) -> None:
-    # A driver started with `&` from a script ignores SIGINT (POSIX), and a spawned worker inherits
-    # the ignore: the stop path's forwarded SIGINT would then never reach the cell, and the pool
-    # would wait for the whole cell to end. The worker takes SIGINT as Ctrl-C, whatever its parent did.
-    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
-        signal.signal(signal.SIGINT, signal.default_int_handler)
+    # The stop path forwards SIGINT to the workers; one that inherited an ignored SIGINT would never
+    # see it, and the pool would wait for the whole cell to end.
+    take_sigint_as_ctrl_c()
     _limit_threads(threads)
 
 

@@ -12,6 +12,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+from connector_bc.baselines.results import format_failures
 from connector_bc.experiments.report import Column, Table, paper_values
 
 BASELINES_FOLDER = "baselines"
@@ -22,8 +23,7 @@ def _pct(v: Any) -> str:
 
 
 def _failures(failures: dict[str, int] | None) -> str:
-    parts = [f"{mode} {n}" for mode, n in (failures or {}).items() if n]
-    return ", ".join(parts) if parts else "—"
+    return format_failures(failures, empty="—")
 
 
 def load_baselines(root: Path) -> dict[str, list[dict[str, Any]]]:
