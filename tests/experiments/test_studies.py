@@ -125,6 +125,14 @@ def test_rows_runs_only_the_matching_rows_and_the_manifest_lists_the_rest(tmp_pa
     assert manifest["cells_total"] == 12 and manifest["cells_done"] == 6 and not manifest["complete"]
 
 
+def test_rows_matches_a_curves_x_and_keeps_its_baseline(tmp_path, fake_backend):
+    backend = fake_backend()
+    run_studies("demos", CPU, Paths(tmp_path), backend, rows=["10", "25"])
+    trained = [c for c in backend.ran if hasattr(c, "max_demos")]
+    assert sorted({c.max_demos for c in trained}) == [10, 25] and len(trained) == 6
+    assert [c.kind for c in backend.ran].count("baseline") == 1
+
+
 def test_rows_still_counts_the_done_cells_of_the_other_rows(tmp_path, fake_backend):
     run_studies("heads", CPU, Paths(tmp_path), fake_backend())  # its feedforward row is the sensor study's
     backend = fake_backend()

@@ -59,7 +59,8 @@ class StudyArgs:
     small_cnn,squeezenet1_1; the rest are listed as not run in the report header. Default: all."""
     rows: str | None = None
     """Comma-separated shell patterns: run only the cells of the rows they match, e.g. --rows
-    'hardware - *' for the realism study's ablations (the report lists the rest as missing)."""
+    'hardware - *' for the realism study's ablations, or the demos study's m: --rows 10,25,50
+    (the report lists the rest as missing)."""
     dry_run: bool = False
     """List the missing cells (of every stage that can be planned from the results so far); run nothing."""
     report: bool = True

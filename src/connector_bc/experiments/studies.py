@@ -249,6 +249,13 @@ def _connectors(scale: Scale, state: Mapping[str, Any]) -> list[Entry]:
     return entries
 
 
+def _row_name(role: Mapping[str, Any]) -> str | None:
+    """What ``--rows`` matches: a table's row label, or a curve's x (the demos study's m, so that
+    ``--rows 10,25`` runs its cheap points first); None (a baseline) is always run."""
+    name = role.get("row", role.get("x"))
+    return None if name is None else str(name)
+
+
 def realism_rows() -> list[tuple[str, str]]:
     """(label, profile spec) of the realism study: ideal, hardware, hardware without each factor
     alone, and ideal with each factor alone."""
@@ -514,7 +521,7 @@ def run_studies(names: Sequence[str] | str, scale: Scale, paths: Paths, backend:
         skipped_rows = 0
         if rows is not None:  # the other rows' cells stay planned (and counted), but are not run
             wanted = {e.cell.key for e in entries
-                      if "row" not in e.role or any(fnmatch(str(e.role["row"]), p) for p in rows)}
+                      if (row := _row_name(e.role)) is None or any(fnmatch(row, p) for p in rows)}
             skipped_rows = sum(c.key not in wanted for c in missing)
             missing = [c for c in missing if c.key in wanted]
         _log(f"round {round_ + 1}: {len(cells)} cells, {len(cells) - len(missing) - skipped_rows} done, "
