@@ -140,3 +140,35 @@ def test_rows_still_counts_the_done_cells_of_the_other_rows(tmp_path, fake_backe
     assert {c.sensor for c in backend.ran} == {"lstm"}
     manifest = json.loads((tmp_path / "studies" / "sensor.json").read_text())
     assert manifest["cells_done"] == 3 + 3 and manifest["cells_total"] == 12
+
+
+def test_a_dry_run_estimates_the_missing_cells_from_the_finished_ones(tmp_path, fake_backend, capsys):
+    from connector_bc.experiments.studies import _timed_cells, estimate_seconds, estimated_cost, plan_round
+
+    paths = Paths(tmp_path)
+    # the demos curve at m = 10 and 300: its finished cells took 60 s + 0.5 s per cost unit
+    run_studies("demos", CPU, paths, fake_backend(), rows=["10", "300"])
+    for path in paths.cells.glob("*.json"):
+        result = json.loads(path.read_text())
+        cost = None if result["kind"] == "baseline" else \
+            (result["config"]["max_demos"] or 300) * result["config"]["epochs"] * (1 + result["config"]["history"] / 10)
+        result["timing"]["total_s"] = 30.0 if cost is None else 60.0 + 0.5 * cost
+        path.write_text(json.dumps(result))
+    timed = _timed_cells(paths)
+    assert len(timed) == 7 and sum(c is None for c, _ in timed) == 1
+    missing = [c for c in (e.cell for e in plan_round([_state("demos")], CPU, {}, 0))
+               if not paths.result(c.key).is_file()]
+    seconds, how = estimate_seconds(missing, timed)
+    trained = [c for c in missing if c.kind == "bc"]
+    assert seconds == pytest.approx(sum(60.0 + 0.5 * estimated_cost(c) for c in trained))
+    assert "6 trained cells: 60 s + 0.500 s per cost unit" in how
+    # nothing finished yet: the cells are left out, and the text says so
+    assert estimate_seconds(missing, []) == (0.0, f"{len(trained)} trained cells left out: none has finished")
+    run_studies("demos", CPU, paths, fake_backend(), dry_run=True)
+    assert "estimate: about" in capsys.readouterr().err
+
+
+def _state(name):
+    from connector_bc.experiments.studies import StudyState
+
+    return StudyState(resolve_studies(name)[0])

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import json
 import math
 import sys
 import time
@@ -437,6 +438,61 @@ def estimated_cost(cell: Cell) -> float:
     return demos * cell.epochs * (1.0 + cell.history / 10)
 
 
+def _recorded_cost(result: Mapping[str, Any]) -> float | None:
+    """:func:`estimated_cost` of a finished cell, from the config its result records (None: a
+    baseline, which trains nothing)."""
+    config = result.get("config", {})
+    if config.get("kind") == "baseline":
+        return None
+    demos = config.get("max_demos") or grid_size(config["data"]["grid"])
+    return demos * config["epochs"] * (1.0 + config["history"] / 10)
+
+
+def _timed_cells(paths: Paths) -> list[tuple[float | None, float]]:
+    """(cost, total_s) of every finished cell under ``paths.cells``, whatever study ran it."""
+    timed = []
+    for path in sorted(paths.cells.glob("*.json")) if paths.cells.is_dir() else []:
+        result = json.loads(path.read_text())
+        try:
+            timed.append((_recorded_cost(result), float(result["timing"]["total_s"])))
+        except (KeyError, TypeError, ValueError):  # a result of an older format: no cost to learn from
+            continue
+    return timed
+
+
+def estimate_seconds(missing: Sequence[Cell], timed: Sequence[tuple[float | None, float]]) -> tuple[float, str]:
+    """Seconds the ``missing`` cells would take on one worker, from finished cells' (cost, total_s)
+    (cost None: a baseline), and how it was worked out.
+
+    A trained cell costs a + b * estimated_cost (b: training; a: collection and evaluation, which do
+    not grow with the demos); a >= 0 and b are fitted by least squares when the finished cells have
+    two costs or more, else a = 0 and b is their median ratio. A baseline costs the median baseline.
+    Cells of a kind that no finished cell has are left out, and the text says so."""
+    trained = [(c, t) for c, t in timed if c is not None]
+    baselines = [t for c, t in timed if c is None]
+    need_trained = [estimated_cost(c) for c in missing if isinstance(c, BCCell)]
+    need_baselines = sum(not isinstance(c, BCCell) for c in missing)
+    parts, seconds = [], 0.0
+    if need_trained and trained:
+        x, y = np.array([c for c, _ in trained]), np.array([t for _, t in trained])
+        if len(set(x.tolist())) >= 2:
+            b, a = (float(v) for v in np.polyfit(x, y, 1))
+            if a < 0:  # no fixed cost: the least-squares line through the origin
+                a, b = 0.0, float(x @ y / (x @ x))
+        else:
+            a, b = 0.0, float(np.median(y / x))
+        seconds += sum(a + b * c for c in need_trained)
+        parts.append(f"{len(trained)} trained cells: {a:.0f} s + {b:.3f} s per cost unit")
+    elif need_trained:
+        parts.append(f"{len(need_trained)} trained cells left out: none has finished")
+    if need_baselines and baselines:
+        seconds += need_baselines * float(np.median(baselines))
+        parts.append(f"{len(baselines)} baselines: {np.median(baselines):.0f} s each")
+    elif need_baselines:
+        parts.append(f"{need_baselines} baselines left out: none has finished")
+    return seconds, "; ".join(parts)
+
+
 @dataclass
 class StudyState:
     study: Study
@@ -530,6 +586,10 @@ def run_studies(names: Sequence[str] | str, scale: Scale, paths: Paths, backend:
         if dry_run:
             for cell in missing:
                 _log(f"  would run {cell.key}: {cell.label()}")
+            if missing:
+                seconds, how = estimate_seconds(missing, _timed_cells(paths))
+                _log(f"  estimate: about {seconds / 3600:.1f} h on one worker, at the rate this folder's "
+                     f"finished cells ran ({how})")
         elif missing:
             finished = 0
 
