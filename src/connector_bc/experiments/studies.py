@@ -434,8 +434,11 @@ def estimated_cost(cell: Cell) -> float:
     scale). Baselines train nothing and count as free."""
     if not isinstance(cell, BCCell):
         return 0.0
-    demos = cell.max_demos or grid_size(cell.data.grid)
-    return demos * cell.epochs * (1.0 + cell.history / 10)
+    return _training_cost(cell.max_demos or grid_size(cell.data.grid), cell.epochs, cell.history)
+
+
+def _training_cost(demos: int, epochs: int, history: int) -> float:
+    return demos * epochs * (1.0 + history / 10)
 
 
 def _recorded_cost(result: Mapping[str, Any]) -> float | None:
@@ -444,8 +447,8 @@ def _recorded_cost(result: Mapping[str, Any]) -> float | None:
     config = result.get("config", {})
     if config.get("kind") == "baseline":
         return None
-    demos = config.get("max_demos") or grid_size(config["data"]["grid"])
-    return demos * config["epochs"] * (1.0 + config["history"] / 10)
+    return _training_cost(config.get("max_demos") or grid_size(config["data"]["grid"]), config["epochs"],
+                          config["history"])
 
 
 def _timed_cells(paths: Paths) -> list[tuple[float | None, float]]:
