@@ -132,6 +132,7 @@ class ConnectorInsertionEnv(gym.Env):
         m = self.model
         self._ft_force = m.sensor("ft_force").adr[0]
         self._ft_torque = m.sensor("ft_torque").adr[0]
+        self._ft_adjacent = self._ft_torque == self._ft_force + 3
         self._site_ft = m.site("ft").id
         self._site_tcp = m.site("tcp").id
         self._mocap = m.body("socket").mocapid[0]
@@ -185,8 +186,9 @@ class ConnectorInsertionEnv(gym.Env):
 
     def _contact_wrench_tool(self) -> np.ndarray:
         """External wrench on the plug, tool frame, about the tip; tared, without noise."""
+        a = self._ft_force
         sd = self.data.sensordata
-        reading = np.concatenate([sd[self._ft_force:self._ft_force + 3], sd[self._ft_torque:self._ft_torque + 3]])
+        reading = sd[a:a + 6] if self._ft_adjacent else self._raw_sensor()  # a view: one slice, 500 times a second
         w = self._tare - reading  # the sensor reads the flange's pull on the plug: flip to the reaction
         length = self._plug_length
         # shift the torque from the sensor site to the tip, L further along the tool z
@@ -299,18 +301,27 @@ class ConnectorInsertionEnv(gym.Env):
             else np.zeros((self.ticks_per_step, 6))
         error_world = np.empty(6)
         peak_force = 0.0
+        # The 500 Hz loop is most of a control step's time outside the render: it binds what it
+        # uses to locals and repeats the same float operations in the same order, so a seed
+        # gives the same trajectory bit for bit as the plain version did (tests/sim/test_sim_speed_equivalence.py).
+        contact_wrench, track, tick = self._contact_wrench_tool, self.ft_sensor.track, self.controller.tick
+        deadband, matvec, sign, maximum, absolute = self._deadband, np.matmul, np.sign, np.maximum, np.abs
+        err_force, err_torque = error_world[:3], error_world[3:]
+        qpos6, step = qpos[:6], mujoco.mj_step
         for i in range(self.ticks_per_step):
-            meas = self._contact_wrench_tool()
-            fnorm = math.sqrt(meas[0] ** 2 + meas[1] ** 2 + meas[2] ** 2)
-            peak_force = max(peak_force, fnorm)
+            meas = contact_wrench()
+            f0, f1, f2 = meas[0], meas[1], meas[2]
+            fnorm = math.sqrt(f0 * f0 + f1 * f1 + f2 * f2)
+            if fnorm > peak_force:
+                peak_force = fnorm
             err = target_tool + meas + noise[i]
-            if self._deadband is not None:  # stiction: a small force error does not move the arm
-                err = np.sign(err) * np.maximum(np.abs(err) - self._deadband, 0.0)
-            self.ft_sensor.track(meas)
-            error_world[:3] = rot @ err[:3]
-            error_world[3:] = rot @ err[3:]
-            ctrl[:6] = self.controller.tick(error_world, qpos[:6])
-            mujoco.mj_step(m, d)
+            if deadband is not None:  # stiction: a small force error does not move the arm
+                err = sign(err) * maximum(absolute(err) - deadband, 0.0)
+            track(meas)
+            matvec(rot, err[:3], out=err_force)
+            matvec(rot, err[3:], out=err_torque)
+            ctrl[:6] = tick(error_world, qpos6)
+            step(m, d)
         self._steps += 1
         penetration = max(0.0, -float(d.contact.dist.min())) if d.ncon else 0.0
         self._max_pen = max(self._max_pen, penetration)

@@ -82,6 +82,8 @@ class CartesianForceController:
         self._d = np.array([c.d_translational] * 3 + [c.d_rotational] * 3) * c.error_scale
         self._inv_inertia = 1.0 / np.array([c.virtual_mass] * 3 + [c.virtual_inertia] * 3)
         self._max_dev = np.array([c.max_deviation_linear] * 3 + [c.max_deviation_angular] * 3)
+        self._has_d = bool(self._d.any())
+        self._scratch = np.empty(6)
         self.pose = np.zeros(6)
         self.velocity = np.zeros(6)
         self._last_error = np.zeros(6)
@@ -93,15 +95,26 @@ class CartesianForceController:
 
     def tick(self, error_world: np.ndarray, measured_pose: np.ndarray) -> np.ndarray:
         """Advance one robot tick. ``error_world`` = target + measured wrench, world frame, at the
-        compliance point. Returns the commanded pose (x, y, z, rx, ry, rz)."""
+        compliance point. Returns the commanded pose (x, y, z, rx, ry, rz); the array is the
+        controller's own state and changes at the next tick, so copy it to keep it."""
         u = self._p * error_world
-        if self._d.any():
+        if self._has_d:
             u = u + self._d * (error_world - self._last_error) / self.config.tick
             self._last_error = error_world
         dt = INTERNAL_PERIOD
-        # FZI order: positions from the last velocities, then velocities from the accelerations
-        self.pose = self.pose + self.velocity * dt
-        self.velocity = VELOCITY_DAMPING * (self.velocity + u * self._inv_inertia * dt)
-        # anti-windup: stay within max_deviation of where the wrist really is
-        np.clip(self.pose, measured_pose - self._max_dev, measured_pose + self._max_dev, out=self.pose)
-        return self.pose
+        # FZI order: positions from the last velocities, then velocities from the accelerations.
+        # In place, 500 times a second; the same operations in the same order as the plain form
+        # pose = pose + v·dt, v = 0.9·(v + u/m·dt), clip(pose, measured ± max_dev).
+        scratch, pose, velocity = self._scratch, self.pose, self.velocity
+        np.multiply(velocity, dt, out=scratch)
+        np.add(pose, scratch, out=pose)
+        np.multiply(u, self._inv_inertia, out=u)
+        np.multiply(u, dt, out=u)
+        np.add(velocity, u, out=velocity)
+        np.multiply(velocity, VELOCITY_DAMPING, out=velocity)
+        # anti-windup: stay within max_deviation of where the wrist really is (max then min is clip)
+        np.subtract(measured_pose, self._max_dev, out=scratch)
+        np.maximum(pose, scratch, out=pose)
+        np.add(measured_pose, self._max_dev, out=scratch)
+        np.minimum(pose, scratch, out=pose)
+        return pose

@@ -27,6 +27,7 @@ class FTSensorModel:
     def __init__(self, factor: FTFactor, noise: bool = True):
         self.factor = factor
         self.noise = noise
+        self._tracks_peak = factor.enabled and factor.hysteresis > 0  # decided once: track() runs at 500 Hz
         if factor.enabled:
             self._sigma = np.array([factor.noise_force] * 3 + [factor.noise_torque] * 3)
         else:
@@ -49,7 +50,7 @@ class FTSensorModel:
 
     def track(self, true_wrench: np.ndarray) -> None:
         """Feed every true 500 Hz sample, so a push between two readings still leaves its mark."""
-        if self.factor.enabled and self.factor.hysteresis > 0:
+        if self._tracks_peak:
             larger = np.abs(true_wrench) > np.abs(self._peak)
             self._peak = np.where(larger, true_wrench, self._peak)
 
