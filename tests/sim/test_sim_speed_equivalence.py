@@ -12,11 +12,24 @@ import numpy as np
 import pytest
 
 from connector_bc.sim.env import ConnectorInsertionEnv
-from connector_bc.sim.force_controller import INTERNAL_PERIOD, VELOCITY_DAMPING, CartesianForceController
+from connector_bc.sim.force_controller import INTERNAL_PERIOD, VELOCITY_DAMPING, ForceControllerConfig
+from connector_bc.sim.ft_sensor import FTSensorModel
 from connector_bc.sim.scripted import BlindController
 
 
-class PlainController(CartesianForceController):
+class PlainController:
+    """The force controller as first written, on NumPy arrays."""
+
+    def __init__(self, config: ForceControllerConfig):
+        c = self.config = config
+        self._p = np.array([c.p_translational] * 3 + [c.p_rotational] * 3) * c.error_scale
+        self._d = np.array([c.d_translational] * 3 + [c.d_rotational] * 3) * c.error_scale
+        self._inv_inertia = 1.0 / np.array([c.virtual_mass] * 3 + [c.virtual_inertia] * 3)
+        self._max_dev = np.array([c.max_deviation_linear] * 3 + [c.max_deviation_angular] * 3)
+
+    def reset(self, measured_pose):
+        self.pose, self.velocity, self._last_error = np.array(measured_pose, dtype=float), np.zeros(6), np.zeros(6)
+
     def tick(self, error_world, measured_pose):
         u = self._p * error_world
         if self._d.any():
@@ -26,6 +39,15 @@ class PlainController(CartesianForceController):
         self.velocity = VELOCITY_DAMPING * (self.velocity + u * self._inv_inertia * INTERNAL_PERIOD)
         np.clip(self.pose, measured_pose - self._max_dev, measured_pose + self._max_dev, out=self.pose)
         return self.pose
+
+
+class PlainFTSensor(FTSensorModel):
+    """The hysteresis peak as first tracked, with np.where."""
+
+    def track(self, true_wrench):
+        if self.factor.enabled and self.factor.hysteresis > 0:
+            peak = np.asarray(self._peak, dtype=float)
+            self._peak = list(np.where(np.abs(true_wrench) > np.abs(peak), true_wrench, peak))
 
 
 def plain_ticks(env, target_tool, noise):
@@ -56,6 +78,7 @@ def test_fast_step_matches_the_plain_loop(connector, setup, realism):
     fast = ConnectorInsertionEnv(connector, setup, image_size=32, realism=realism)
     plain = ConnectorInsertionEnv(connector, setup, image_size=32, realism=realism)
     plain.controller = PlainController(plain.controller.config)
+    plain.ft_sensor = PlainFTSensor(plain.realism.ft, noise=plain.sensor_noise)
     expert = BlindController(fast.spec_connector)  # it pushes into the socket: contact, where rounding shows first
     obs, info = fast.reset(seed=4)
     plain.reset(seed=4)

@@ -89,6 +89,14 @@ def _yaw_matrix(yaw: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
+def _stiction(error: float, deadband: float) -> float:
+    """``sign(e) * max(|e| - deadband, 0)``, the controller factor's stiction, as NumPy computes it."""
+    excess = abs(error) - deadband
+    if not excess > 0.0:
+        excess = 0.0
+    return excess if error > 0.0 else (-excess if error < 0.0 else 0.0 * excess)
+
+
 class ConnectorInsertionEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": CONTROL_HZ}
 
@@ -122,7 +130,8 @@ class ConnectorInsertionEnv(gym.Env):
         self._init_seed = seed
 
         self.realism = resolve_realism(realism)
-        scene = build_scene(self.spec_connector, setup, webcam=self.realism.camera, image_size=self.image_size)
+        scene = build_scene(self.spec_connector, setup, webcam=self.realism.camera, image_size=self.image_size,
+                            offscreen=self._largest_render())
         self.model = mujoco.MjModel.from_xml_string(scene.xml)
         self.data = mujoco.MjData(self.model)
         self.controller = CartesianForceController(controller)
@@ -169,6 +178,13 @@ class ConnectorInsertionEnv(gym.Env):
                 self._widen_direction[g, 1] = 1.0
         self._geom_pos0 = m.geom_pos.copy()
         self._geom_friction0 = m.geom_friction.copy()
+
+    def _largest_render(self) -> int:
+        """The side of the offscreen buffer this env needs: its camera's render, and the video
+        frame when ``render_mode`` asks for one (a smaller buffer renders the same pixels faster)."""
+        camera = self.realism.camera
+        shape = camera.render_shape(self.image_size) if camera.enabled else (ideal_render_side(self.image_size),) * 2
+        return max(*shape, self.render_size if self.render_mode == "rgb_array" else 0)
 
     # ------------------------------------------------------------------ geometry helpers
     def sample_start_pose(self, rng: np.random.Generator | None = None) -> np.ndarray:
@@ -294,34 +310,10 @@ class ConnectorInsertionEnv(gym.Env):
             raise ValueError(f"step: action = {action!r}: expected 6 finite numbers in [-1, 1]")
         # force mode tracks the target only to within a per-episode gain (controller factor)
         target_tool = np.clip(action, -1.0, 1.0).astype(float) * self.max_wrench * self._tracking
-        d, m = self.data, self.model
-        qpos, ctrl = d.qpos, d.ctrl
-        rot = d.site_xmat[self._site_ft].reshape(3, 3)  # tool -> world; updated each tick below
         noise = self._noise_std * self._noise_rng.standard_normal((self.ticks_per_step, 6)) if self.sensor_noise \
             else np.zeros((self.ticks_per_step, 6))
-        error_world = np.empty(6)
-        peak_force = 0.0
-        # The 500 Hz loop is most of a control step's time outside the render: it binds what it
-        # uses to locals and repeats the same float operations in the same order, so a seed
-        # gives the same trajectory bit for bit as the plain version did (tests/sim/test_sim_speed_equivalence.py).
-        contact_wrench, track, tick = self._contact_wrench_tool, self.ft_sensor.track, self.controller.tick
-        deadband, matvec, sign, maximum, absolute = self._deadband, np.matmul, np.sign, np.maximum, np.abs
-        err_force, err_torque = error_world[:3], error_world[3:]
-        qpos6, step = qpos[:6], mujoco.mj_step
-        for i in range(self.ticks_per_step):
-            meas = contact_wrench()
-            f0, f1, f2 = meas[0], meas[1], meas[2]
-            fnorm = math.sqrt(f0 * f0 + f1 * f1 + f2 * f2)
-            if fnorm > peak_force:
-                peak_force = fnorm
-            err = target_tool + meas + noise[i]
-            if deadband is not None:  # stiction: a small force error does not move the arm
-                err = sign(err) * maximum(absolute(err) - deadband, 0.0)
-            track(meas)
-            matvec(rot, err[:3], out=err_force)
-            matvec(rot, err[3:], out=err_torque)
-            ctrl[:6] = tick(error_world, qpos6)
-            step(m, d)
+        peak_force = self._run_ticks(target_tool.tolist(), noise.tolist())
+        d = self.data
         self._steps += 1
         penetration = max(0.0, -float(d.contact.dist.min())) if d.ncon else 0.0
         self._max_pen = max(self._max_pen, penetration)
@@ -339,6 +331,46 @@ class ConnectorInsertionEnv(gym.Env):
         info = self._info(penetration=penetration, failure=failure, success=success, rel=rel)
         info["peak_force"] = peak_force
         return obs, 0.0 if not success else 1.0, terminated, truncated, info
+
+    def _run_ticks(self, target: list[float], noise: list[list[float]]) -> float:
+        """One control step's 500 Hz ticks: read the F/T, form the force error in the world frame,
+        advance the controller, step the physics. Returns the peak contact force (N).
+
+        This loop is most of a step's time outside the render, and NumPy's per-call overhead on
+        6-vectors dominated it, so it works on Python floats. Every element-wise operation is the
+        same IEEE operation in the same order as the array form it replaced; the two 3 x 3
+        rotations stay NumPy matmuls, whose rounding (BLAS) a scalar sum would not reproduce. A
+        seed therefore gives the same trajectory bit for bit (tests/sim/test_sim_speed_equivalence.py)."""
+        d, m = self.data, self.model
+        sd, a = d.sensordata, self._ft_force
+        adjacent, tare, length = self._ft_adjacent, self._tare.tolist(), self._plug_length
+        deadband = None if self._deadband is None else self._deadband.tolist()
+        rot = d.site_xmat[self._site_ft].reshape(3, 3)  # tool -> world, a view: updated by every mj_step
+        qpos, ctrl, step, matmul = d.qpos, d.ctrl, mujoco.mj_step, np.matmul
+        track, tick = self.ft_sensor.track, self.controller.tick
+        error_world = np.empty(6)
+        error_force, error_torque = error_world[:3], error_world[3:]
+        peak_force = 0.0
+        for noise_tick in noise:
+            reading = (sd[a:a + 6] if adjacent else self._raw_sensor()).tolist()
+            # the contact wrench, tool frame, about the tip: as in _contact_wrench_tool
+            meas = [t - r for t, r in zip(tare, reading)]
+            meas[3] += length * meas[1]
+            meas[4] -= length * meas[0]
+            f0, f1, f2 = meas[0], meas[1], meas[2]
+            fnorm = math.sqrt(f0 * f0 + f1 * f1 + f2 * f2)
+            if fnorm > peak_force:
+                peak_force = fnorm
+            err = [t + w + n for t, w, n in zip(target, meas, noise_tick)]
+            if deadband is not None:  # stiction: a small force error does not move the arm
+                err = [_stiction(e, b) for e, b in zip(err, deadband)]
+            track(meas)
+            err_array = np.array(err)
+            matmul(rot, err_array[:3], out=error_force)
+            matmul(rot, err_array[3:], out=error_torque)
+            ctrl[:6] = tick(error_world.tolist(), qpos[:6].tolist())
+            step(m, d)
+        return peak_force
 
     def _is_inserted(self, rel: np.ndarray) -> bool:
         cav_w, cav_h = self.spec_connector.cavity

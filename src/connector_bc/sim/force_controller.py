@@ -78,43 +78,41 @@ class CartesianForceController:
     def __init__(self, config: ForceControllerConfig | None = None):
         self.config = config or ForceControllerConfig()
         c = self.config
-        self._p = np.array([c.p_translational] * 3 + [c.p_rotational] * 3) * c.error_scale
-        self._d = np.array([c.d_translational] * 3 + [c.d_rotational] * 3) * c.error_scale
-        self._inv_inertia = 1.0 / np.array([c.virtual_mass] * 3 + [c.virtual_inertia] * 3)
-        self._max_dev = np.array([c.max_deviation_linear] * 3 + [c.max_deviation_angular] * 3)
-        self._has_d = bool(self._d.any())
-        self._scratch = np.empty(6)
-        self.pose = np.zeros(6)
-        self.velocity = np.zeros(6)
-        self._last_error = np.zeros(6)
+        # The state is Python floats: env._run_ticks calls tick() 500 times a simulated second,
+        # where NumPy's per-call overhead on 6-vectors was most of the cost.
+        self._p = [v * c.error_scale for v in [c.p_translational] * 3 + [c.p_rotational] * 3]
+        self._d = [v * c.error_scale for v in [c.d_translational] * 3 + [c.d_rotational] * 3]
+        self._inv_inertia = [1.0 / v for v in [c.virtual_mass] * 3 + [c.virtual_inertia] * 3]
+        self._max_dev = [c.max_deviation_linear] * 3 + [c.max_deviation_angular] * 3
+        self._has_d = any(self._d)
+        self.pose = [0.0] * 6
+        self.velocity = [0.0] * 6
+        self._last_error = [0.0] * 6
 
-    def reset(self, measured_pose: np.ndarray) -> None:
-        self.pose = np.array(measured_pose, dtype=float)
-        self.velocity = np.zeros(6)
-        self._last_error = np.zeros(6)
+    def reset(self, measured_pose) -> None:
+        self.pose = [float(v) for v in measured_pose]
+        self.velocity = [0.0] * 6
+        self._last_error = [0.0] * 6
 
-    def tick(self, error_world: np.ndarray, measured_pose: np.ndarray) -> np.ndarray:
+    def tick(self, error_world, measured_pose) -> list[float]:
         """Advance one robot tick. ``error_world`` = target + measured wrench, world frame, at the
-        compliance point. Returns the commanded pose (x, y, z, rx, ry, rz); the array is the
-        controller's own state and changes at the next tick, so copy it to keep it."""
-        u = self._p * error_world
+        compliance point (6 floats). Returns the commanded pose (x, y, z, rx, ry, rz)."""
+        u = [p * e for p, e in zip(self._p, error_world)]
         if self._has_d:
-            u = u + self._d * (error_world - self._last_error) / self.config.tick
-            self._last_error = error_world
+            tick = self.config.tick
+            u = [v + d * (e - last) / tick for v, d, e, last in zip(u, self._d, error_world, self._last_error)]
+            self._last_error = list(error_world)
         dt = INTERNAL_PERIOD
-        # FZI order: positions from the last velocities, then velocities from the accelerations.
-        # In place, 500 times a second; the same operations in the same order as the plain form
-        # pose = pose + v·dt, v = 0.9·(v + u/m·dt), clip(pose, measured ± max_dev).
-        scratch, pose, velocity = self._scratch, self.pose, self.velocity
-        np.multiply(velocity, dt, out=scratch)
-        np.add(pose, scratch, out=pose)
-        np.multiply(u, self._inv_inertia, out=u)
-        np.multiply(u, dt, out=u)
-        np.add(velocity, u, out=velocity)
-        np.multiply(velocity, VELOCITY_DAMPING, out=velocity)
-        # anti-windup: stay within max_deviation of where the wrist really is (max then min is clip)
-        np.subtract(measured_pose, self._max_dev, out=scratch)
-        np.maximum(pose, scratch, out=pose)
-        np.add(measured_pose, self._max_dev, out=scratch)
-        np.minimum(pose, scratch, out=pose)
-        return pose
+        # FZI order: positions from the last velocities, then velocities from the accelerations;
+        # anti-windup: stay within max_deviation of where the wrist really is
+        pose = [x + v * dt for x, v in zip(self.pose, self.velocity)]
+        self.velocity = [VELOCITY_DAMPING * (v + a * inv * dt) for v, a, inv in zip(self.velocity, u, self._inv_inertia)]
+        self.pose = [_clip(x, q - dev, q + dev) for x, q, dev in zip(pose, measured_pose, self._max_dev)]
+        return self.pose
+
+
+def _clip(x: float, low: float, high: float) -> float:
+    """``np.clip`` of one float: max with the low bound, then min with the high one."""
+    if low > x:
+        x = low
+    return high if x > high else x

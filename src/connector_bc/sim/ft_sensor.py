@@ -34,12 +34,12 @@ class FTSensorModel:
             self._sigma = np.array([IDEAL_FORCE_NOISE] * 3 + [IDEAL_TORQUE_NOISE] * 3)
         self._offset = np.zeros(6)
         self._drift = np.zeros(6)
-        self._peak = np.zeros(6)
+        self._peak = [0.0] * 6
 
     def reset(self, rng: np.random.Generator, noise_rng: np.random.Generator) -> None:
         """``rng`` draws the episode's tare error and drift; ``noise_rng`` the per-reading noise."""
         self._rng = noise_rng
-        self._peak = np.zeros(6)
+        self._peak = [0.0] * 6
         f = self.factor
         if f.enabled:
             self._offset = np.array([f.tare_force] * 3 + [f.tare_torque] * 3) * rng.standard_normal(6)
@@ -50,16 +50,18 @@ class FTSensorModel:
 
     def track(self, true_wrench: np.ndarray) -> None:
         """Feed every true 500 Hz sample, so a push between two readings still leaves its mark."""
-        if self._tracks_peak:
-            larger = np.abs(true_wrench) > np.abs(self._peak)
-            self._peak = np.where(larger, true_wrench, self._peak)
+        if self._tracks_peak:  # per element, on floats: this runs at 500 Hz (env._run_ticks)
+            peak = self._peak
+            for j, value in enumerate(true_wrench):
+                if abs(value) > abs(peak[j]):
+                    peak[j] = value
 
     def read(self, true_wrench: np.ndarray, t: float) -> np.ndarray:
         """The reading at time ``t`` (s since the tare)."""
         w = np.asarray(true_wrench, dtype=float)
         if self.factor.enabled:
             self.track(w)
-            w = w + self._offset + self._drift * t + self.factor.hysteresis * self._peak
+            w = w + self._offset + self._drift * t + self.factor.hysteresis * np.array(self._peak)
         if self.noise:
             w = w + self._sigma * self._rng.standard_normal(6)
         return w

@@ -144,9 +144,13 @@ def _look_at(pos: np.ndarray, target: np.ndarray) -> str:
     return _fmt(*right, *up)
 
 
-def build_scene(spec: ConnectorSpec, setup: str, webcam=None, image_size: int = 224) -> SceneInfo:
+def build_scene(spec: ConnectorSpec, setup: str, webcam=None, image_size: int = 224,
+                offscreen: int = OFFSCREEN_SIDE) -> SceneInfo:
     """``webcam``: a ``realism.CameraFactor`` that is on places the camera as a webcam (its distance,
-    fovy and elevation, aimed at the mouth) instead of framing the tolerance region."""
+    fovy and elevation, aimed at the mouth) instead of framing the tolerance region. ``offscreen``:
+    the side of the offscreen buffer, at least the largest render that will be made from it. The
+    pixels do not depend on it, the time does: llvmpipe spends time per frame on the whole buffer
+    (a 192 px frame: 2.4 ms CPU with 2048, 2.0 with 192, loaded 2-core VM)."""
     if setup not in SETUPS:
         raise ValueError(f"unknown setup {setup!r}; known: {', '.join(SETUPS)}")
     p, s, tol = spec.plug, spec.socket, spec.tolerance
@@ -165,7 +169,7 @@ def build_scene(spec: ConnectorSpec, setup: str, webcam=None, image_size: int = 
         target = np.zeros(3)  # a user aims the webcam at the socket
         cam_pos = target + webcam.distance * np.array([0.0, -math.cos(elev), math.sin(elev)])
         fovy = webcam.render_fovy(image_size)
-    offscreen = OFFSCREEN_SIDE  # room for a supersampled render (realism.supersampled_side)
+    offscreen = min(int(offscreen), OFFSCREEN_SIDE)
 
     ts = TIMESTEP
     friction = spec.friction
