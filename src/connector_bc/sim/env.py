@@ -91,10 +91,8 @@ def _yaw_matrix(yaw: float) -> np.ndarray:
 
 def _stiction(error: float, deadband: float) -> float:
     """``sign(e) * max(|e| - deadband, 0)``, the controller factor's stiction, as NumPy computes it."""
-    excess = abs(error) - deadband
-    if not excess > 0.0:
-        excess = 0.0
-    return excess if error > 0.0 else (-excess if error < 0.0 else 0.0 * excess)
+    excess = max(abs(error) - deadband, 0.0)
+    return excess if error > 0.0 else (-excess if error < 0.0 else 0.0)
 
 
 class ConnectorInsertionEnv(gym.Env):
