@@ -49,8 +49,10 @@ while two study workers ran (load average 3.3-4.3 on 2 cores, nice 19; bc's cpu 
 DDIM 2: 29 ms median / 49 p99 / 107 worst; 4: 57 / 162 / 222; 10 (the default): 106 / 166 / 272;
 16: 149 / 208 / 262. So under that load no step count holds 50 ms in the worst case and only
 2 steps holds it in the median; scaled by bc's 4.5x load factor, 10 steps would be about 24 ms
-median on a free core, which is an estimate, not a measurement: re-run the benchmark on a quiet
-machine before quoting it. With ``--execute n:8`` one step in eight plans.
+median on a free core, which was an estimate. Measured on the quiet box (2026-12-17, every study
+stopped, docs/results/README.md#models): DDIM 10 (the default) 37.2 ms median / 41.8 p99 / 43.8
+worst, so the default holds the 50 ms deadline there; 16 steps does not (58.7 / 88.4 / 90.5).
+With ``--execute n:8`` one step in eight plans.
 
 Other differences, all deliberate: one grayscale camera with a k-frame history stacked as channels
 (DP encodes each of its T_o frames separately) and a wrench history instead of the robot's pose;
