@@ -200,10 +200,7 @@ class ConnectorInsertionEnv(gym.Env):
 
     def _contact_wrench_tool(self) -> np.ndarray:
         """External wrench on the plug, tool frame, about the tip; tared, without noise."""
-        a = self._ft_force
-        sd = self.data.sensordata
-        reading = sd[a:a + 6] if self._ft_adjacent else self._raw_sensor()  # a view: one slice, 500 times a second
-        w = self._tare - reading  # the sensor reads the flange's pull on the plug: flip to the reaction
+        w = self._tare - self._raw_sensor()  # the sensor reads the flange's pull on the plug: flip to the reaction
         length = self._plug_length
         # shift the torque from the sensor site to the tip, L further along the tool z
         w[3] += length * w[1]
