@@ -155,17 +155,36 @@ def test_a_dry_run_estimates_the_missing_cells_from_the_finished_ones(tmp_path, 
         result["timing"]["total_s"] = 30.0 if cost is None else 60.0 + 0.5 * cost
         path.write_text(json.dumps(result))
     timed = _timed_cells(paths)
-    assert len(timed) == 7 and sum(c is None for c, _ in timed) == 1
+    assert len(timed) == 7 and sum(t.cost is None for t in timed) == 1
     missing = [c for c in (e.cell for e in plan_round([_state("demos")], CPU, {}, 0))
                if not paths.result(c.key).is_file()]
     seconds, how = estimate_seconds(missing, timed)
     trained = [c for c in missing if c.kind == "bc"]
     assert seconds == pytest.approx(sum(60.0 + 0.5 * estimated_cost(c) for c in trained))
-    assert "6 trained cells: 60 s + 0.500 s per cost unit" in how
+    assert "6 trained cells of bc small_cnn 96px: 60 s + 0.500 s per cost unit" in how
     # nothing finished yet: the cells are left out, and the text says so
     assert estimate_seconds(missing, []) == (0.0, f"{len(trained)} trained cells left out: none has finished")
     run_studies("demos", CPU, paths, fake_backend(), dry_run=True)
     assert "estimate: about" in capsys.readouterr().err
+
+
+def test_the_estimate_prices_a_backbone_from_its_own_finished_cells_and_names_the_unmeasured(tmp_path):
+    from connector_bc.experiments.studies import TimedCell, _cell_family, estimate_seconds, estimated_cost, plan_round
+
+    cells = [e.cell for e in plan_round([_state("backbones")], CPU, {}, 0)]
+    small = [c for c in cells if c.vision == "small_cnn"]
+    resnet = [c for c in cells if c.vision == "resnet18"]
+    squeeze = [c for c in cells if c.vision == "squeezenet1_1"]
+    assert len(small) >= 2 and len(resnet) == 3 and len(squeeze) == 3
+    # the small CNN's cells took 0.5 s per cost unit (with two costs, so the fit has a slope);
+    # one resnet18 cell took 8x its small-CNN price
+    timed = [TimedCell(100.0, 50.0, _cell_family(small[0])), TimedCell(200.0, 100.0, _cell_family(small[0])),
+             TimedCell(estimated_cost(resnet[0]), 8 * 0.5 * estimated_cost(resnet[0]), _cell_family(resnet[0]))]
+    seconds, how = estimate_seconds(resnet[1:] + squeeze, timed)
+    assert seconds == pytest.approx(sum(8 * 0.5 * estimated_cost(c) for c in resnet[1:])
+                                    + sum(0.5 * estimated_cost(c) for c in squeeze))
+    assert "measured per family: bc resnet18 64px 8.00x" in how
+    assert "none has finished (measure one first): bc squeezenet1_1 64px (3 cells)" in how
 
 
 def _state(name):

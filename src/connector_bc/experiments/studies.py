@@ -27,6 +27,7 @@ import json
 import math
 import sys
 import time
+from collections import Counter
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from fnmatch import fnmatchcase as fnmatch
@@ -451,41 +452,81 @@ def _recorded_cost(result: Mapping[str, Any]) -> float | None:
                           config["history"])
 
 
-def _timed_cells(paths: Paths) -> list[tuple[float | None, float]]:
-    """(cost, total_s) of every finished cell under ``paths.cells``, whatever study ran it."""
+def _model_family(policy: str, vision: str, image_size: int) -> str:
+    """What sets a cell's cost per training sample beyond :func:`estimated_cost`: the network and
+    the image size (a resnet18 step at 64 px costs ~8x a small_cnn step at 96 px here)."""
+    return f"{policy} {vision} {image_size}px"
+
+
+def _cell_family(cell: BCCell) -> str:
+    return _model_family(cell.policy, cell.vision, cell.data.image_size)
+
+
+@dataclass(frozen=True)
+class TimedCell:
+    """A finished cell's :func:`estimated_cost` (None: a baseline), wall seconds and model family."""
+
+    cost: float | None
+    seconds: float
+    family: str | None
+
+
+def _timed_cells(paths: Paths) -> list[TimedCell]:
+    """Every finished cell under ``paths.cells``, whatever study ran it."""
     timed = []
     for path in sorted(paths.cells.glob("*.json")) if paths.cells.is_dir() else []:
         result = json.loads(path.read_text())
+        config = result.get("config", {})
         try:
-            timed.append((_recorded_cost(result), float(result["timing"]["total_s"])))
+            cost = _recorded_cost(result)
+            family = None if cost is None else _model_family(
+                config.get("policy", "bc"), config["vision"], int(config["data"]["image_size"]))
+            timed.append(TimedCell(cost, float(result["timing"]["total_s"]), family))
         except (KeyError, TypeError, ValueError):  # a result of an older format: no cost to learn from
             continue
     return timed
 
 
-def estimate_seconds(missing: Sequence[Cell], timed: Sequence[tuple[float | None, float]]) -> tuple[float, str]:
-    """Seconds the ``missing`` cells would take on one worker, from finished cells' (cost, total_s)
-    (cost None: a baseline), and how it was worked out.
+def estimate_seconds(missing: Sequence[Cell], timed: Sequence[TimedCell]) -> tuple[float, str]:
+    """Seconds the ``missing`` cells would take on one worker, from the finished cells, and how it
+    was worked out.
 
-    A trained cell costs a + b * estimated_cost (b: training; a: collection and evaluation, which do
-    not grow with the demos); a >= 0 and b are fitted by least squares when the finished cells have
-    two costs or more, else a = 0 and b is their median ratio. A baseline costs the median baseline.
-    Cells of a kind that no finished cell has are left out, and the text says so."""
-    trained = [(c, t) for c, t in timed if c is not None]
-    baselines = [t for c, t in timed if c is None]
-    need_trained = [estimated_cost(c) for c in missing if isinstance(c, BCCell)]
+    A trained cell costs (a + b * estimated_cost) * f. a (collection and evaluation, which do not
+    grow with the demos) >= 0 and b (training) are fitted by least squares on the finished cells of
+    the most common model family when they have two costs or more, else a = 0 and b is their median
+    ratio. f is 1 for that family, and for another family the median ratio of its finished cells'
+    seconds to the fit: one measured cell of a backbone is enough to price the others. A family
+    that no finished cell has is priced as the reference family, and the text names it, so a plan
+    never hides that it guessed. A baseline costs the median baseline. Cells of a kind that no
+    finished cell has are left out, and the text says so."""
+    trained = [t for t in timed if t.cost is not None]
+    baselines = [t.seconds for t in timed if t.cost is None]
+    need_trained = [c for c in missing if isinstance(c, BCCell)]
     need_baselines = sum(not isinstance(c, BCCell) for c in missing)
     parts, seconds = [], 0.0
     if need_trained and trained:
-        x, y = np.array([c for c, _ in trained]), np.array([t for _, t in trained])
+        families = Counter(t.family for t in trained)
+        reference = families.most_common(1)[0][0]
+        fit = [t for t in trained if t.family == reference]
+        x, y = np.array([t.cost for t in fit]), np.array([t.seconds for t in fit])
         if len(set(x.tolist())) >= 2:
             b, a = (float(v) for v in np.polyfit(x, y, 1))
             if a < 0:  # no fixed cost: the least-squares line through the origin
                 a, b = 0.0, float(x @ y / (x @ x))
         else:
             a, b = 0.0, float(np.median(y / x))
-        seconds += sum(a + b * c for c in need_trained)
-        parts.append(f"{len(trained)} trained cells: {a:.0f} s + {b:.3f} s per cost unit")
+        factor = {f: float(np.median([t.seconds / (a + b * t.cost) for t in trained if t.family == f]))
+                  for f in families if f != reference}
+        factor[reference] = 1.0
+        guessed = Counter(_cell_family(c) for c in need_trained if _cell_family(c) not in factor)
+        seconds += sum((a + b * estimated_cost(c)) * factor.get(_cell_family(c), 1.0) for c in need_trained)
+        parts.append(f"{len(fit)} trained cells of {reference}: {a:.0f} s + {b:.3f} s per cost unit")
+        scaled = sorted(f for f in factor if f != reference and any(_cell_family(c) == f for c in need_trained))
+        if scaled:
+            parts.append("measured per family: " + ", ".join(f"{f} {factor[f]:.2f}x" for f in scaled))
+        if guessed:
+            parts.append("priced as " + reference + ", since none has finished (measure one first): "
+                         + ", ".join(f"{f} ({n} cells)" for f, n in sorted(guessed.items())))
     elif need_trained:
         parts.append(f"{len(need_trained)} trained cells left out: none has finished")
     if need_baselines and baselines:
