@@ -32,6 +32,20 @@ def test_tiny_local_study_of_two_cells_then_a_rerun_that_runs_none(tmp_path, cap
 
 
 @pytest.mark.slow
+def test_tiny_execution_study_trains_once_per_seed_and_evaluates_every_mode(tmp_path):
+    out, work = tmp_path / "study", tmp_path / "work"
+    assert main(["study", "execution", "--scale", "tiny", "--out", str(out), "--work", str(work)]) == 0
+    results = load_results(out)
+    assert len(results) == 4 * 2  # first, n:2, n:5, ensemble on the tiny car door and D, one seed
+    trained = {p.parent.parent.name for p in (work / "runs").glob("*/best/model.safetensors")}
+    firsts = {k for k, r in results.items() if "execution" not in r["config"]}
+    assert trained == firsts and len(firsts) == 2  # the other modes evaluated the first cells' runs
+    assert {r["config"].get("execution", "first") for r in results.values()} == {"first", "n:2", "n:5", "ensemble:0.01"}
+    assert all(r["eval"]["trials"] == 2 for r in results.values())
+    assert (out / "report" / "execution.md").is_file()
+
+
+@pytest.mark.slow
 def test_two_cell_study_on_a_local_ray_instance(tmp_path):
     import ray  # pinned: a broken install must fail
     from connector_bc.experiments.backends import RayBackend

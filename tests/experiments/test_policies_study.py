@@ -3,6 +3,8 @@
 import csv
 import dataclasses
 
+import pytest
+
 from connector_bc.experiments.cells import Paths, cell_from_config
 from connector_bc.experiments.report import write_report
 from connector_bc.experiments.scales import SCALES
@@ -59,3 +61,38 @@ def test_both_stages_run_and_the_report_has_the_columns(tmp_path, fake_backend):
     rows = list(csv.DictReader(open(written["dir"] / "policies.csv")))
     assert {r["m"] for r in rows} == {"10", "25", "50", "108"}
     assert (written["dir"] / "policies.png").stat().st_size > 1000
+
+
+def test_the_execution_study_evaluates_each_seed_model_in_every_mode(tmp_path, fake_backend):
+    from connector_bc.experiments.studies import EXECUTION_MODES, TimedCell, _cell_family, estimate_seconds, estimated_cost
+
+    entries = STUDIES["execution"].stages[0](CPU, {"derived": {}})
+    assert len(entries) == len(EXECUTION_MODES) * 2 * len(CPU.seeds) == 24
+    cells = {(e.role["connector"], e.role["row"], e.cell.seed): e.cell for e in entries}
+    hardware = policies_scale(CPU)
+    first = cells[("car_door", "first", 0)]
+    # the first rows are the paper's cells of every other study (Table IV's, Table II's feedforward row)
+    assert first.key == bc_cell(hardware, car_door_108(hardware), 0, history=10, horizon=10).key
+    for mode in ("n:2", "n:5", "ensemble"):
+        cell = cells[("car_door", mode, 0)]
+        assert cell.key != first.key and cell.run_key == first.key  # its own result, the same training
+        assert cell_from_config(cell.config()).run_key == first.key
+    assert cells[("car_door", "ensemble", 0)].execution == "ensemble:0.01"
+    assert cells[("D", "n:5", 1)].run_key == cells[("D", "first", 1)].key != cells[("D", "n:5", 0)].run_key
+    # the dry run prices one training per seed and connector, and evaluations for the other modes
+    timed = [TimedCell(100.0, 60.0 + 0.5 * 100.0, _cell_family(first), "x"),
+             TimedCell(200.0, 60.0 + 0.5 * 200.0, _cell_family(first), "y")]
+    seconds, _ = estimate_seconds([e.cell for e in entries], timed)
+    trainings = 2 * len(CPU.seeds)
+    assert seconds == pytest.approx(24 * 60.0 + trainings * 0.5 * estimated_cost(first))
+
+    def score(cell):
+        return {"first": 0.5, "n:2": 0.6, "n:5": 0.7, "ensemble:0.01": 0.4}[cell.execution], 0.03
+
+    summary = run_studies("execution", CPU, Paths(tmp_path), fake_backend(score), command="connector-bc study execution")
+    assert not summary["failed"] and summary["ran"] == 24
+    written = write_report(tmp_path, names=["execution"])
+    md = (written["dir"] / "execution.md").read_text()
+    assert "| Connector | Policy (execution) | m | μ_SR |" in md and "hardware" in md
+    rows = list(csv.DictReader(open(written["dir"] / "execution.csv")))
+    assert [r["policy"] for r in rows if r["connector"] == "D"] == list(EXECUTION_MODES)

@@ -272,6 +272,13 @@ class BCCell:
     def key(self) -> str:
         return stable_hash(_key_form(self.config()))
 
+    @property
+    def run_key(self) -> str:
+        """The folder of the trained run under ``runs/``: the key of this cell executed the paper's
+        way. The execution mode acts at evaluation only, so every mode of one training shares its
+        training (issue 18's execution-mode table costs evaluations, not trainings)."""
+        return self.key if self.execution == "first" else dataclasses.replace(self, execution="first").key
+
     def label(self) -> str:
         d = self.data
         vision = self.vision + (f"/{self.readout}" if self.readout else "")
@@ -304,13 +311,16 @@ class BCCell:
         from connector_bc.training.trainer import pick_device, train_run
 
         torch.set_num_threads(ctx.threads)
-        run_dir = ctx.paths.runs / self.key
+        run_dir = ctx.paths.runs / self.run_key
         run_dir.mkdir(parents=True, exist_ok=True)
         start = time.perf_counter()
         with _log_to(run_dir / "cell.log"):
             store, collect_s = ensure_dataset(self.data, ctx.paths.datasets)
             tick = time.perf_counter()
-            summary = train_run(self.train_config(store, run_dir, ctx), self.seed, run_dir)
+            # cells that share the run (other execution modes; another study process on the same
+            # folder) wait here for one trainer, then find the run finished
+            with _file_lock(run_dir / "train.lock"):
+                summary = train_run(self.train_config(store, run_dir, ctx), self.seed, run_dir)
             train_s = time.perf_counter() - tick
             tick = time.perf_counter()
             execution = self.execution_config()

@@ -25,7 +25,7 @@ HEADLINE = {"mu_sr", "sigma_sr", "seeds", "mu_sr_k", "sigma_sr_k", "seeds_k", "m
 """The columns a profile contributes to a merged table when its table has any of them (the rest stay
 in the folder's own report); a table with none of them (Table IV's connectors, the realism and
 calibration grids) contributes every column."""
-ROW_KEYS: Mapping[str, tuple[str, ...]] = {"policies": ("connector", "policy", "m")}
+ROW_KEYS: Mapping[str, tuple[str, ...]] = {"policies": ("connector", "policy", "m"), "execution": ("connector", "policy", "m")}
 """The columns that name a row, where the first column alone does not."""
 UNMERGED = {"mse-vs-success"}
 """Studies whose rows are cells, not the paper's rows: shown per profile (figure and claim) only."""

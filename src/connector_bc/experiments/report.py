@@ -633,11 +633,49 @@ def _latency_summary(results: Sequence[Mapping[str, Any]]) -> dict[str, float | 
 def report_policies(manifest, results, paper, out: Path) -> StudyReport:
     """Issue 18: the paper's network against ACT and Diffusion Policy, one row per (connector,
     policy, m), and the demos curves of the best two."""
-    from connector_bc.experiments.studies import POLICY_ROWS
+    table, figure = _policy_rows(manifest, results, out, "policies")
+    best = manifest.get("derived", {}).get("best_two")
+    notes = [_realism_note(manifest), EXECUTION_NOTE,
+             "t_bc / t_demo: mean steps of successful trials over the mean steps of the training demonstrations.",
+             "Inference: batch-1 select_action of the controller as executed (history, normalisation, network, "
+             "execution mode), on one CPU thread of the cell's worker, under its load; median of the per-seed "
+             "medians, the worst p99 and the worst step over seeds. With n:8 most steps only pop the queue, so the "
+             "median is small and the worst step is one DDIM plan.",
+             "Training time per epoch: the mean over epochs and seeds, on the cell's worker."]
+    notes.append(f"Demos curve for the best two rows at m = 108: {', '.join(best)}." if best else
+                 "Demos curve: planned once every 108-demo row is done (the best two by μ_SR over both connectors).")
+    return StudyReport("policies", manifest["title"], manifest, table, figure, notes, [])
 
+
+def report_execution(manifest, results, paper, out: Path) -> StudyReport:
+    """Issue 18: the paper's network (FF/FF, k = h = 10) executed first, n:2, n:5 and ensemble,
+    one row per (connector, mode), from the same trained models."""
+    table, _ = _policy_rows(manifest, results, out, "execution")
+    notes = [_realism_note(manifest), EXECUTION_NOTE + " n:2 and n:5: two and five actions.",
+             "Every mode of one seed evaluates the same trained model on the same J stored test poses (the first "
+             "rows are Table IV's cells); only how the chunk is executed differs.",
+             "t_bc / t_demo: mean steps of successful trials over the mean steps of the training demonstrations "
+             "(issue 18's aim: a mode that keeps success at t_bc / t_demo <= 1.0).",
+             "Inference: batch-1 select_action of the controller as executed, on one CPU thread of the cell's "
+             "worker; with n:N most steps only pop the queue, so the median falls and the worst step is one plan."]
+    return StudyReport("execution", manifest["title"], manifest, table, None, notes, [])
+
+
+EXECUTION_NOTE = ("Execution (evaluate --execute): first = the paper's receding horizon, ensemble = ACT's temporal "
+                  "ensembling with m = 0.01, n:8 = eight actions of each chunk, then re-plan.")
+
+
+def _realism_note(manifest) -> str:
+    realism = manifest.get("derived", {}).get("realism") or manifest["scale"].get("realism")
+    return f"Realism profile of every cell: {realism} (the study's default is hardware; issue 18)."
+
+
+def _policy_rows(manifest, results, out: Path, name: str) -> tuple[Table, Path | None]:
+    """The table of one row per (connector, row, m) in the manifest's row order, and the demos
+    curves' figure where the manifest has demos curves."""
     expected = _expected_seeds(manifest)
     groups = group_results(manifest["entries"], results, ("connector", "row", "x"))
-    order = [r for r, _, _ in POLICY_ROWS]
+    order = list(dict.fromkeys(e["role"]["row"] for e in manifest["entries"]))
     connectors = list(dict.fromkeys(e["role"]["connector"] for e in manifest["entries"]))
     full = {c: max((x for (cc, _, x) in groups if cc == c), default=None) for c in connectors}
     rows = []
@@ -677,21 +715,8 @@ def report_policies(manifest, results, paper, out: Path) -> StudyReport:
             ax.set_ylabel(r"$\mu_{\mathrm{SR}}$ (%)")
             ax.legend(fontsize=7, framealpha=0.8)
 
-        figure = _figure(out / "policies", draw, (6.4, 3.6))
-    best = manifest.get("derived", {}).get("best_two")
-    realism = manifest.get("derived", {}).get("realism") or manifest["scale"].get("realism")
-    notes = [f"Realism profile of every cell: {realism} (the study's default is hardware; issue 18).",
-             "Execution (evaluate --execute): first = the paper's receding horizon, ensemble = ACT's temporal "
-             "ensembling with m = 0.01, n:8 = eight actions of each chunk, then re-plan.",
-             "t_bc / t_demo: mean steps of successful trials over the mean steps of the training demonstrations.",
-             "Inference: batch-1 select_action of the controller as executed (history, normalisation, network, "
-             "execution mode), on one CPU thread of the cell's worker, under its load; median of the per-seed "
-             "medians, the worst p99 and the worst step over seeds. With n:8 most steps only pop the queue, so the "
-             "median is small and the worst step is one DDIM plan.",
-             "Training time per epoch: the mean over epochs and seeds, on the cell's worker."]
-    notes.append(f"Demos curve for the best two rows at m = 108: {', '.join(best)}." if best else
-                 "Demos curve: planned once every 108-demo row is done (the best two by μ_SR over both connectors).")
-    return StudyReport("policies", manifest["title"], manifest, table, figure, notes, [])
+        figure = _figure(out / name, draw, (6.4, 3.6))
+    return table, figure
 
 
 RENDERERS: dict[str, Callable[..., StudyReport]] = {
@@ -705,6 +730,7 @@ RENDERERS: dict[str, Callable[..., StudyReport]] = {
     "connectors": report_connectors,
     "mse-vs-success": report_mse_vs_success,
     "policies": report_policies,
+    "execution": report_execution,
 }
 
 

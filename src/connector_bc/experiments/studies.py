@@ -16,6 +16,7 @@ writes a manifest per study (``OUT/studies/<name>.json``) that the report reads.
 | connectors       | Table IV  | (A-D + car door) x 3 = 15; A-D in the positioning setup; 300 demos (cpu: 108) |
 | mse-vs-success   | §V        | none: a scatter over every cell run so far                               |
 | policies         | issue 18  | 4 policies x 2 connectors x 3 = 24, then m in {10,25,50} for the best two: 36 |
+| execution        | issue 18  | 4 modes x 2 connectors x 3 = 24 evaluations of 6 trainings (Table IV's)  |
 | paper            | all       | the union                                                                |
 """
 
@@ -37,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from connector_bc.experiments.cells import (
-    BaselineCell, BCCell, Cell, CellContext, DatasetSpec, Paths, load_result, write_json_atomic,
+    BaselineCell, BCCell, Cell, CellContext, DatasetSpec, Paths, cell_from_config, load_result, write_json_atomic,
 )  # fmt: skip
 from connector_bc.experiments.scales import Scale
 
@@ -384,6 +385,26 @@ def _policies_demos(scale: Scale, state: Mapping[str, Any]) -> list[Entry]:
     return entries
 
 
+EXECUTION_MODES: tuple[str, ...] = ("first", "n:2", "n:5", "ensemble")
+"""The rows of issue 18's execution-mode table (evaluate --execute)."""
+
+
+def _execution(scale: Scale, state: Mapping[str, Any]) -> list[Entry]:
+    """Issue 18's execution-mode table: the paper's network (k = h = 10, 108 demos) on the car door
+    and D under ``hardware`` (:func:`policies_scale`), each seed's model executed in every mode. The
+    modes share one training per seed (``BCCell.run_key``), and the ``first`` cells are Table IV's
+    under the same profile, so the study adds evaluations only."""
+    scale = policies_scale(scale)
+    state["derived"]["realism"] = scale.realism
+    entries = []
+    for connector, data in policy_datasets(scale):
+        n = grid_size(data.grid)
+        for execute in EXECUTION_MODES:
+            entries += [Entry(policy_cell(scale, data, seed, "bc", execute), {"row": execute, "connector": connector, "x": n})
+                        for seed in scale.seeds]
+    return entries
+
+
 class StageBlocked(Exception):
     """A stage needs results of an earlier stage that are not all there (a cell failed)."""
 
@@ -404,10 +425,12 @@ STUDIES: dict[str, Study] = {
                          "calibration", (_calibration,)),
     "policies": Study("policies", "The paper's network against ACT and Diffusion Policy (car door and D, hardware "
                       "profile)", "policies", (_policies, _policies_demos)),
+    "execution": Study("execution", "Chunk execution modes of the paper's network (car door and D, hardware "
+                       "profile)", "execution", (_execution,)),
 }
 PAPER_ORDER: tuple[str, ...] = ("backbones", "history-horizon", "sensor", "heads", "demos", "connectors",
                                 "mse-vs-success")
-STUDY_NAMES: tuple[str, ...] = (*PAPER_ORDER, "realism", "calibration", "policies", "paper")
+STUDY_NAMES: tuple[str, ...] = (*PAPER_ORDER, "realism", "calibration", "policies", "execution", "paper")
 
 
 def resolve_studies(name: str) -> list[Study]:
@@ -469,6 +492,7 @@ class TimedCell:
     cost: float | None
     seconds: float
     family: str | None
+    key: str = ""
 
 
 def _timed_cells(paths: Paths) -> list[TimedCell]:
@@ -481,10 +505,20 @@ def _timed_cells(paths: Paths) -> list[TimedCell]:
             cost = _recorded_cost(result)
             family = None if cost is None else _model_family(
                 config.get("policy", "bc"), config["vision"], int(config["data"]["image_size"]))
-            timed.append(TimedCell(cost, float(result["timing"]["total_s"]), family))
+            timed.append(TimedCell(cost, float(result["timing"]["total_s"]), family, _run_key(result, path.stem)))
         except (KeyError, TypeError, ValueError):  # a result of an older format: no cost to learn from
             continue
     return timed
+
+
+def _run_key(result: Mapping[str, Any], key: str) -> str:
+    """The trained run a finished cell used (``BCCell.run_key``), or its own key when its config is
+    of a format that no longer rebuilds."""
+    try:
+        cell = cell_from_config(dict(result["config"]))
+    except (KeyError, TypeError, ValueError):
+        return key
+    return getattr(cell, "run_key", key)
 
 
 def estimate_seconds(missing: Sequence[Cell], timed: Sequence[TimedCell]) -> tuple[float, str]:
@@ -497,8 +531,9 @@ def estimate_seconds(missing: Sequence[Cell], timed: Sequence[TimedCell]) -> tup
     ratio. f is 1 for that family, and for another family the median ratio of its finished cells'
     seconds to the fit: one measured cell of a backbone is enough to price the others. A family
     that no finished cell has is priced as the reference family, and the text names it, so a plan
-    never hides that it guessed. A baseline costs the median baseline. Cells of a kind that no
-    finished cell has are left out, and the text says so."""
+    never hides that it guessed. A cell whose training another cell shares (``BCCell.run_key``: an
+    execution mode) costs a alone once that training is done or priced. A baseline costs the median
+    baseline. Cells of a kind that no finished cell has are left out, and the text says so."""
     trained = [t for t in timed if t.cost is not None]
     baselines = [t.seconds for t in timed if t.cost is None]
     need_trained = [c for c in missing if isinstance(c, BCCell)]
@@ -519,7 +554,11 @@ def estimate_seconds(missing: Sequence[Cell], timed: Sequence[TimedCell]) -> tup
                   for f in families if f != reference}
         factor[reference] = 1.0
         guessed = Counter(_cell_family(c) for c in need_trained if _cell_family(c) not in factor)
-        seconds += sum((a + b * estimated_cost(c)) * factor.get(_cell_family(c), 1.0) for c in need_trained)
+        trained_runs = {t.key for t in trained}
+        for c in need_trained:
+            f = factor.get(_cell_family(c), 1.0)
+            seconds += a * f if c.run_key in trained_runs else (a + b * estimated_cost(c)) * f
+            trained_runs.add(c.run_key)
         parts.append(f"{len(fit)} trained cells of {reference}: {a:.0f} s + {b:.3f} s per cost unit")
         scaled = sorted(f for f in factor if f != reference and any(_cell_family(c) == f for c in need_trained))
         if scaled:
