@@ -133,3 +133,21 @@ def test_the_demonstrator_note_compares_each_cell_with_its_profiles_default():
     odd = {**fine, "c": cell("human-like-2")}
     assert "1 of 3 cells came from datasets of demonstrator human-like-2, not their profile's default human-like-1" \
         in demonstrator_note(manifest, odd)
+
+
+def test_table_iv_claims_average_the_papers_rows_and_show_the_car_door_beside():
+    from connector_bc.experiments.report import _claim_connectors, _claim_speed
+
+    paper = paper_values()
+
+    def cell(mu, bc, demo):
+        return {"n": 3, "expected": 3, "mu_sr": mu, "mean_steps_bc": bc, "mean_steps_demos": demo}
+
+    groups = {"A": cell(90.0, 110, 100), "B": cell(86.0, 120, 100), "C": cell(88.0, 100, 100),
+              "D": cell(92.0, 130, 100), "car_door": cell(30.0, 300, 100)}
+    high = _claim_connectors(paper, groups)
+    # the car door's 30 % neither fails the claim nor drags the mean: the paper's 92.8 % is over A-D
+    assert high.verdict == "holds" and "mean 89.0 % against the paper's 92.8 %" in high.detail
+    assert "car_door, not in the paper's table: 30.0" in high.detail
+    speed = _claim_speed(paper, groups)
+    assert speed.verdict == "holds" and "(mean 1.15;" in speed.detail and "not in the paper's table: 3.00" in speed.detail

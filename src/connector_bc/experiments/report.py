@@ -476,16 +476,30 @@ def report_connectors(manifest, results, paper, out: Path) -> StudyReport:
     return StudyReport("connectors", manifest["title"], manifest, table, None, notes, claims)
 
 
+def _split_paper_rows(paper, values: Mapping[str, float]) -> tuple[dict[str, float], dict[str, float]]:
+    """(the paper's Table IV rows A-D, the others: the car door): the paper's means (92.8 %, 1.10)
+    are over A-D, so ours are too, and the car door is shown beside them."""
+    rows = paper["table_4"]["rows"]
+    return ({c: v for c, v in values.items() if c in rows}, {c: v for c, v in values.items() if c not in rows})
+
+
+def _beside(extra: Mapping[str, float], fmt: str) -> str:
+    return "".join(f"; {c}, not in the paper's table: {format(v, fmt)}" for c, v in extra.items())
+
+
 def _claim_connectors(paper, groups) -> Claim:
     done = _complete(groups)
     if len(done) < len(groups) or not done:
         return _claim(paper, "connectors_high", "not enough cells", f"{len(done)}/{len(groups)} connectors done.")
-    mus = {c: s["mu_sr"] for c, s in done.items()}
-    low = min(mus.values())
-    verdict = "holds" if low >= 85 else ("partly" if np.mean(list(mus.values())) >= 85 else "does not hold")
+    mus, extra = _split_paper_rows(paper, {c: s["mu_sr"] for c, s in done.items()})
+    mus = mus or extra  # a study without A-D (the tiny scale): judge what it has
+    mean = float(np.mean(list(mus.values())))
+    verdict = "holds" if min(mus.values()) >= 85 else ("partly" if mean >= 85 else "does not hold")
     return _claim(paper, "connectors_high", verdict,
-                  f"μ_SR " + ", ".join(f"{c} {v:.1f}" for c, v in mus.items())
-                  + f" % (mean {np.mean(list(mus.values())):.1f} %; holds when every connector is >= 85 %).")
+                  "μ_SR " + ", ".join(f"{c} {v:.1f}" for c, v in mus.items())
+                  + f" % (mean {mean:.1f} % against the paper's {paper['table_4']['mean_mu_sr']:.1f} %"
+                  + f"{_beside(extra if mus is not extra else {}, '.1f')};"
+                  " holds when every connector is >= 85 %).")
 
 
 def _claim_speed(paper, groups) -> Claim:
@@ -493,10 +507,13 @@ def _claim_speed(paper, groups) -> Claim:
               if s.get("mean_steps_bc") and s.get("mean_steps_demos")}
     if not ratios:
         return _claim(paper, "bc_slower_than_demos", "not enough cells", "no successful BC trials yet.")
-    mean = float(np.mean(list(ratios.values())))
+    judged, extra = _split_paper_rows(paper, ratios)
+    judged = judged or extra
+    mean = float(np.mean(list(judged.values())))
     return _claim(paper, "bc_slower_than_demos", "holds" if 1.0 < mean <= 1.5 else "does not hold",
-                  "t_bc / t_demonstrator " + ", ".join(f"{c} {r:.2f}" for c, r in ratios.items())
-                  + f" (mean {mean:.2f}; the paper's is 1.10; holds for a mean in (1, 1.5]).")
+                  "t_bc / t_demonstrator " + ", ".join(f"{c} {r:.2f}" for c, r in judged.items())
+                  + f" (mean {mean:.2f}; the paper's is 1.10{_beside(extra if judged is not extra else {}, '.2f')};"
+                  " holds for a mean in (1, 1.5]).")
 
 
 def _describe(config: Mapping[str, Any]) -> str:
