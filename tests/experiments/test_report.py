@@ -101,15 +101,27 @@ def test_spearman():
     assert math.isnan(spearman([1, 2], [1, 2])) and math.isnan(spearman([1, 2, 3], [5, 5, 5]))
 
 
-@pytest.mark.parametrize("ff, other, margin, verdict", [
-    (100.0, 100.0, 0.0, "tie"), (96.7, 80.0, 0.0, "holds"), (96.7, 90.0, 10.0, "partly"),
-    (80.0, 90.0, 0.0, "does not hold"), (100.0, 100.0, 10.0, "tie"),
+@pytest.mark.parametrize("ff, other, sigma, margin, verdict", [
+    (100.0, 100.0, 0.0, 0.0, "tie"), (96.7, 80.0, 0.0, 0.0, "holds"), (96.7, 90.0, 0.0, 10.0, "partly"),
+    (80.0, 90.0, 0.0, 0.0, "does not hold"), (100.0, 100.0, 0.0, 10.0, "tie"),
+    # Table II under hardware: 34.4 +- 5.09 against 33.3 +- 6.67, a lead inside its standard error (4.8)
+    (34.4, 33.3, 5.9, 0.0, "tie"), (34.4, 23.3, 4.2, 10.0, "holds"), (30.0, 34.4, 5.9, 0.0, "tie"),
 ])  # fmt: skip
-def test_feedforward_best_claim_verdicts(ff, other, margin, verdict):
+def test_feedforward_best_claim_verdicts(ff, other, sigma, margin, verdict):
     from connector_bc.experiments.report import _claim_best
 
-    summaries = {"feedforward": {"n": 3, "mu_sr": ff}, "lstm": {"n": 3, "mu_sr": other}, "rocket": {}}
+    summaries = {"feedforward": {"n": 3, "mu_sr": ff, "sigma_sr": sigma},
+                 "lstm": {"n": 3, "mu_sr": other, "sigma_sr": sigma}, "rocket": {"n": 3, "mu_sr": 10.0}}
     assert _claim_best(paper_values(), "sensor_feedforward_best", summaries, margin).verdict == verdict
+
+
+def test_a_feedforward_claim_waits_for_every_row():
+    from connector_bc.experiments.report import _claim_best
+
+    summaries = {"feedforward": {"n": 3, "mu_sr": 34.4}, "transformer_full": {"n": 3, "mu_sr": 23.3},
+                 "transformer_encoder": {"n": 0}}
+    claim = _claim_best(paper_values(), "head_feedforward_best", summaries, 10.0)
+    assert claim.verdict == "not enough cells" and "transformer_encoder missing" in claim.detail
 
 
 def test_a_flat_demos_curve_does_not_hold_and_says_why():

@@ -316,22 +316,31 @@ def _component_table(paper_table) -> Table:
 
 
 def _claim_best(paper, cid: str, summaries, margin: float) -> Claim:
+    """"Feedforward is best (by ``margin`` points)": judged once every row has cells. A lead no larger
+    than the standard error of the difference of the two means over seeds is a tie: with 3 seeds a
+    one-point lead does not rank two rows."""
     done = {n: s for n, s in summaries.items() if s.get("n")}
-    if "feedforward" not in done or len(done) < 2:
-        return _claim(paper, cid, "not enough cells", f"{len(done)}/{len(summaries)} rows done.")
-    ff = done["feedforward"]["mu_sr"]
-    rival, best_other = max(((n, s["mu_sr"]) for n, s in done.items() if n != "feedforward"), key=lambda t: t[1])
-    if ff == best_other:
-        # a tie (typically both at 100 %) does not rank them: the twin's task does not separate them
+    if "feedforward" not in done or len(done) < max(len(summaries), 2):
+        missing = [n for n in summaries if n not in done]
+        return _claim(paper, cid, "not enough cells", f"{len(done)}/{len(summaries)} rows done"
+                      + (f" ({', '.join(missing)} missing)" if missing else "") + ".")
+    ff = done["feedforward"]
+    rival, other = max(((n, s) for n, s in done.items() if n != "feedforward"), key=lambda t: t[1]["mu_sr"])
+    lead = ff["mu_sr"] - other["mu_sr"]
+    se = math.sqrt(sum(s.get("sigma_sr", 0.0) ** 2 / s["n"] for s in (ff, other)))
+    if abs(lead) <= se:
+        # the twin's seeds do not separate them (at 100 % both, se = 0: an exact tie)
         verdict = "tie"
-    elif ff >= best_other + margin:
+    elif lead >= margin and lead > 0:
         verdict = "holds"
-    elif ff > best_other:
+    elif lead > 0:
         verdict = "partly"
     else:
         verdict = "does not hold"
-    extra = f" (the claim needs a {margin:.0f}-point lead)" if margin else ""
-    return _claim(paper, cid, verdict, f"feedforward μ_SR {ff:.1f} % vs best other ({rival}) {best_other:.1f} %{extra}.")
+    extra = f"; the claim needs a {margin:.0f}-point lead" if margin else ""
+    return _claim(paper, cid, verdict, f"feedforward μ_SR {ff['mu_sr']:.1f} % vs best other ({rival}) "
+                  f"{other['mu_sr']:.1f} %: a lead of {lead:+.1f} points, standard error {se:.1f} over seeds "
+                  f"(a tie within it){extra}.")
 
 
 def _report_component(name: str, table_key: str, claim_id: str, margin: float):
