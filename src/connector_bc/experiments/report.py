@@ -339,8 +339,8 @@ def _claim_best(paper, cid: str, summaries, margin: float) -> Claim:
         verdict = "does not hold"
     extra = f"; the claim needs a {margin:.0f}-point lead" if margin else ""
     return _claim(paper, cid, verdict, f"feedforward μ_SR {ff['mu_sr']:.1f} % vs best other ({rival}) "
-                  f"{other['mu_sr']:.1f} %: a lead of {lead:+.1f} points, standard error {se:.1f} over seeds "
-                  f"(a tie within it){extra}.")
+                  f"{other['mu_sr']:.1f} %: a lead of {lead:+.1f} points, standard error {se:.1f} over seeds"
+                  f"{' (a tie: within it)' if verdict == 'tie' else ''}{extra}.")
 
 
 def _report_component(name: str, table_key: str, claim_id: str, margin: float):
