@@ -120,8 +120,12 @@ def test_a_feedforward_claim_waits_for_every_row():
 
     summaries = {"feedforward": {"n": 3, "mu_sr": 34.4}, "transformer_full": {"n": 3, "mu_sr": 23.3},
                  "transformer_encoder": {"n": 0}}
-    claim = _claim_best(paper_values(), "head_feedforward_best", summaries, 10.0)
-    assert claim.verdict == "not enough cells" and "transformer_encoder missing" in claim.detail
+    claim = _claim_best(paper_values(), "head_feedforward_best", summaries, 10.0, expected=3)
+    assert claim.verdict == "not enough cells" and "transformer_encoder 0/3 seeds" in claim.detail
+    # one seed of a row is not the row (Table III under hardware: the encoder's seed 0 at 60.0 %)
+    summaries["transformer_encoder"] = {"n": 1, "mu_sr": 60.0, "sigma_sr": 0.0}
+    claim = _claim_best(paper_values(), "head_feedforward_best", summaries, 10.0, expected=3)
+    assert claim.verdict == "not enough cells" and "transformer_encoder 1/3 seeds" in claim.detail
 
 
 def test_a_flat_demos_curve_does_not_hold_and_says_why():

@@ -315,15 +315,15 @@ def _component_table(paper_table) -> Table:
     ])  # fmt: skip
 
 
-def _claim_best(paper, cid: str, summaries, margin: float) -> Claim:
-    """"Feedforward is best (by ``margin`` points)": judged once every row has cells. A lead no larger
-    than the standard error of the difference of the two means over seeds is a tie: with 3 seeds a
-    one-point lead does not rank two rows."""
-    done = {n: s for n, s in summaries.items() if s.get("n")}
+def _claim_best(paper, cid: str, summaries, margin: float, expected: int = 1) -> Claim:
+    """"Feedforward is best (by ``margin`` points)": judged once every row has its ``expected``
+    seeds. A lead no larger than the standard error of the difference of the two means over seeds
+    is a tie: with 3 seeds a one-point lead does not rank two rows."""
+    done = {n: s for n, s in summaries.items() if s.get("n", 0) >= expected}
     if "feedforward" not in done or len(done) < max(len(summaries), 2):
-        missing = [n for n in summaries if n not in done]
+        missing = [f"{n} {summaries[n].get('n', 0)}/{expected} seeds" for n in summaries if n not in done]
         return _claim(paper, cid, "not enough cells", f"{len(done)}/{len(summaries)} rows done"
-                      + (f" ({', '.join(missing)} missing)" if missing else "") + ".")
+                      + (f" ({', '.join(missing)})" if missing else "") + ".")
     ff = done["feedforward"]
     rival, other = max(((n, s) for n, s in done.items() if n != "feedforward"), key=lambda t: t[1]["mu_sr"])
     lead = ff["mu_sr"] - other["mu_sr"]
@@ -352,7 +352,7 @@ def _report_component(name: str, table_key: str, claim_id: str, margin: float):
                                      label_of=lambda n: paper_table["rows"].get(n, {}).get("label", n))
         table = _component_table(paper_table)
         table.rows = rows
-        claims = [_claim_best(paper, claim_id, summaries, margin)]
+        claims = [_claim_best(paper, claim_id, summaries, margin, _expected_seeds(manifest))]
         return StudyReport(name, manifest["title"], manifest, table, None, [], claims)
 
     return report
