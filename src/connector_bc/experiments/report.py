@@ -632,7 +632,7 @@ def _xy_report(manifest, results, paper, out: Path, by: str, title: str) -> Stud
         rows.append(row)
     if by == "curve":
         for curve in labels:
-            rows.append({"row": f"paper: {curve}", **{f"x{x}": _text(_paper_point(paper, curve, x)) for x in xs}})
+            rows.append({"row": f"paper: {curve}", **{f"x{x}": _num(1)(_paper_point(paper, curve, x)) for x in xs}})
     notes = ["μ_SR ± σ_SR % over seeds (seeds done / expected in brackets); J test poses per seed as in the header."]
     return StudyReport(manifest["study"], title, dict(manifest), Table(columns, rows), notes=notes)
 
