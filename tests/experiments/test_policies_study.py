@@ -85,6 +85,9 @@ def test_the_execution_study_evaluates_each_seed_model_in_every_mode(tmp_path, f
     seconds, _ = estimate_seconds([e.cell for e in entries], timed)
     trainings = 2 * len(CPU.seeds)
     assert seconds == pytest.approx(24 * 60.0 + trainings * 0.5 * estimated_cost(first))
+    # a finished evaluation-only cell (its run trained by another) is no training to fit the rate on
+    shared = TimedCell(estimated_cost(first), 30.0, _cell_family(first), "x", shares_training=True)
+    assert estimate_seconds([e.cell for e in entries], timed + [shared])[0] == pytest.approx(seconds)
 
     def score(cell):
         return {"first": 0.5, "n:2": 0.6, "n:5": 0.7, "ensemble:0.01": 0.4}[cell.execution], 0.03

@@ -487,12 +487,15 @@ def _cell_family(cell: BCCell) -> str:
 
 @dataclass(frozen=True)
 class TimedCell:
-    """A finished cell's :func:`estimated_cost` (None: a baseline), wall seconds and model family."""
+    """A finished cell's :func:`estimated_cost` (None: a baseline), wall seconds, model family, the
+    trained run it used (``BCCell.run_key``) and whether another cell trained that run (an
+    execution mode: its seconds are an evaluation, not a training, so the fit leaves it out)."""
 
     cost: float | None
     seconds: float
     family: str | None
     key: str = ""
+    shares_training: bool = False
 
 
 def _timed_cells(paths: Paths) -> list[TimedCell]:
@@ -505,7 +508,8 @@ def _timed_cells(paths: Paths) -> list[TimedCell]:
             cost = _recorded_cost(result)
             family = None if cost is None else _model_family(
                 config.get("policy", "bc"), config["vision"], int(config["data"]["image_size"]))
-            timed.append(TimedCell(cost, float(result["timing"]["total_s"]), family, _run_key(result, path.stem)))
+            run = _run_key(result, path.stem)
+            timed.append(TimedCell(cost, float(result["timing"]["total_s"]), family, run, run != path.stem))
         except (KeyError, TypeError, ValueError):  # a result of an older format: no cost to learn from
             continue
     return timed
@@ -534,7 +538,7 @@ def estimate_seconds(missing: Sequence[Cell], timed: Sequence[TimedCell]) -> tup
     never hides that it guessed. A cell whose training another cell shares (``BCCell.run_key``: an
     execution mode) costs a alone once that training is done or priced. A baseline costs the median
     baseline. Cells of a kind that no finished cell has are left out, and the text says so."""
-    trained = [t for t in timed if t.cost is not None]
+    trained = [t for t in timed if t.cost is not None and not t.shares_training]
     baselines = [t.seconds for t in timed if t.cost is None]
     need_trained = [c for c in missing if isinstance(c, BCCell)]
     need_baselines = sum(not isinstance(c, BCCell) for c in missing)
@@ -554,7 +558,7 @@ def estimate_seconds(missing: Sequence[Cell], timed: Sequence[TimedCell]) -> tup
                   for f in families if f != reference}
         factor[reference] = 1.0
         guessed = Counter(_cell_family(c) for c in need_trained if _cell_family(c) not in factor)
-        trained_runs = {t.key for t in trained}
+        trained_runs = {t.key for t in timed if t.cost is not None}
         for c in need_trained:
             f = factor.get(_cell_family(c), 1.0)
             seconds += a * f if c.run_key in trained_runs else (a + b * estimated_cost(c)) * f
