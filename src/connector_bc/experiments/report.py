@@ -486,10 +486,14 @@ def report_connectors(manifest, results, paper, out: Path) -> StudyReport:
 
 
 def _split_paper_rows(paper, values: Mapping[str, float]) -> tuple[dict[str, float], dict[str, float]]:
-    """(the paper's Table IV rows A-D, the others: the car door): the paper's means (92.8 %, 1.10)
-    are over A-D, so ours are too, and the car door is shown beside them."""
+    """(the rows to judge, the rows shown beside them). The paper's means (92.8 %, 1.10) are over its
+    Table IV rows A-D, so ours are too, and the car door is shown beside them; a study without A-D
+    (the tiny scale) is judged on what it has."""
     rows = paper["table_4"]["rows"]
-    return ({c: v for c, v in values.items() if c in rows}, {c: v for c, v in values.items() if c not in rows})
+    judged = {c: v for c, v in values.items() if c in rows}
+    if not judged:
+        return dict(values), {}
+    return judged, {c: v for c, v in values.items() if c not in rows}
 
 
 def _beside(extra: Mapping[str, float], fmt: str) -> str:
@@ -501,13 +505,12 @@ def _claim_connectors(paper, groups) -> Claim:
     if len(done) < len(groups) or not done:
         return _claim(paper, "connectors_high", "not enough cells", f"{len(done)}/{len(groups)} connectors done.")
     mus, extra = _split_paper_rows(paper, {c: s["mu_sr"] for c, s in done.items()})
-    mus = mus or extra  # a study without A-D (the tiny scale): judge what it has
     mean = float(np.mean(list(mus.values())))
     verdict = "holds" if min(mus.values()) >= 85 else ("partly" if mean >= 85 else "does not hold")
     return _claim(paper, "connectors_high", verdict,
                   "μ_SR " + ", ".join(f"{c} {v:.1f}" for c, v in mus.items())
                   + f" % (mean {mean:.1f} % against the paper's {paper['table_4']['mean_mu_sr']:.1f} %"
-                  + f"{_beside(extra if mus is not extra else {}, '.1f')};"
+                  + f"{_beside(extra, '.1f')};"
                   " holds when every connector is >= 85 %).")
 
 
@@ -517,11 +520,10 @@ def _claim_speed(paper, groups) -> Claim:
     if not ratios:
         return _claim(paper, "bc_slower_than_demos", "not enough cells", "no successful BC trials yet.")
     judged, extra = _split_paper_rows(paper, ratios)
-    judged = judged or extra
     mean = float(np.mean(list(judged.values())))
     return _claim(paper, "bc_slower_than_demos", "holds" if 1.0 < mean <= 1.5 else "does not hold",
                   "t_bc / t_demonstrator " + ", ".join(f"{c} {r:.2f}" for c, r in judged.items())
-                  + f" (mean {mean:.2f}; the paper's is 1.10{_beside(extra if judged is not extra else {}, '.2f')};"
+                  + f" (mean {mean:.2f}; the paper's is 1.10{_beside(extra, '.2f')};"
                   " holds for a mean in (1, 1.5]).")
 
 
