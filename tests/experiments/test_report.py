@@ -1,8 +1,10 @@
 """The report from synthetic cell results: paper columns, CSV, PNG + PDF, the HTML claim lines."""
 
 import csv
+import json
 import math
 import re
+import shutil
 
 import pytest
 
@@ -167,3 +169,16 @@ def test_table_iv_claims_average_the_papers_rows_and_show_the_car_door_beside():
     assert "car_door, not in the paper's table: 30.0" in high.detail
     speed = _claim_speed(paper, groups)
     assert speed.verdict == "holds" and "(mean 1.15;" in speed.detail and "not in the paper's table: 3.00" in speed.detail
+
+
+def test_the_backbones_table_lists_rows_without_cells_as_not_run_and_gives_the_cost_per_cell(tmp_path, study_dir):
+    out = tmp_path / "study"
+    shutil.copytree(study_dir, out)
+    manifest = json.loads((out / "studies" / "backbones.json").read_text())
+    for entry in manifest["entries"]:
+        if entry["role"]["row"] == "resnet18 / 64px":
+            (out / "cells" / f"{entry['key']}.json").unlink()
+    backbones = (write_report(out)["dir"] / "backbones.md").read_text()
+    assert "| s / cell |" in backbones and "train s / epoch" in backbones
+    assert "Not run (no finished cell): resnet18 / 64px." in backbones
+    assert "| resnet18 / 64px |" not in backbones and "| squeezenet1_1 / 64px |" in backbones

@@ -176,7 +176,7 @@ def _row_study(manifest, results, paper_table, order: Sequence[str] | None, row_
         p = rows_.get(name) or rows_.get(str(name).split(" / ")[0], {})  # "resnet18 / 64px" is Table I's ResNet18
         rows.append({"model": label_of(name) if label_of else name, "key": name, "seeds": _seeds(s, expected),
                      **{k: s.get(k) for k in ("mu_sr", "sigma_sr", "mse", "n_params", "t_inf_max_ms",
-                                              "latency_device", "seconds_per_epoch")},
+                                              "latency_device", "seconds_per_epoch", "seconds_per_cell")},
                      "n_params_m": None if s.get("n_params") is None else s["n_params"] / 1e6,
                      **{f"paper_{k}": p.get(k) for k in ("mu_sr", "sigma_sr", "mse", "n_params", "n_params_m",
                                                          "t_inf_max_ms")},
@@ -191,10 +191,14 @@ def _row_study(manifest, results, paper_table, order: Sequence[str] | None, row_
 
 def report_backbones(manifest, results, paper, out: Path) -> StudyReport:
     rows, summaries = _row_study(manifest, results, paper["table_1"], None)
+    # A row without a finished cell is a compute budget left unspent, not a 0 %: list it, don't print it.
+    not_run = [r["model"] for r in rows if r["mu_sr"] is None]
+    rows = [r for r in rows if r["mu_sr"] is not None]
     table = Table([
         Column("model", "Model"), Column("mu_sr", "μ_SR", _num(1)), Column("sigma_sr", "σ_SR", _num(2)),
         Column("mse", "MSE", _num(4)), Column("n_params_m", "n_θ (M)", _num(3)),
-        Column("t_inf_max_ms", "t_inf,max (ms)", _num(2)), Column("seeds", "seeds"),
+        Column("t_inf_max_ms", "t_inf,max (ms)", _num(2)), Column("seconds_per_epoch", "train s / epoch", _num(0)),
+        Column("seconds_per_cell", "s / cell", _num(0)), Column("seeds", "seeds"),
         Column("paper_mu_sr", "paper μ_SR", _num(1)), Column("paper_sigma_sr", "paper σ_SR", _num(2)),
         Column("paper_mse", "paper MSE", _num(4)), Column("paper_n_params_m", "paper n_θ (M)", _num(1)),
         Column("paper_t_inf_max_ms", "paper t_inf,max (ms)", _num(2)),
@@ -203,8 +207,12 @@ def report_backbones(manifest, results, paper, out: Path) -> StudyReport:
     best = max(paper["table_1"]["rows"].items(), key=lambda kv: kv[1]["mu_sr"])
     notes = [f"t_inf,max: the worst of {manifest['scale']['latency_steps']} batch-1 select_action steps per cell, "
              f"max over seeds, on {', '.join(devices) or 'the cell device'} (the cell's worker, under its load).",
+             "s / cell: the mean wall time of one cell (collect its share, train, evaluate, time latency) on "
+             "its worker; train s / epoch: the mean epoch time.",
              f"The paper's best row: {best[1]['label']} μ_SR {best[1]['mu_sr']}, σ_SR {best[1]['sigma_sr']}, "
              f"MSE {best[1]['mse']}."]
+    if not_run:
+        notes.append(f"Not run (no finished cell): {', '.join(not_run)}.")
     claims = [_claim_cnn_transformer(paper, summaries)]
     return StudyReport("backbones", manifest["title"], manifest, table, None, notes, claims)
 

@@ -162,6 +162,7 @@ def summarize(results: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
         out["t_inf_max_ms"] = max(r["latency_ms"]["max"] for r in results)
         out["latency_device"] = results[0]["latency_ms"]["device"]
         out["seconds_per_epoch"] = float(np.mean([r["timing"]["seconds_per_epoch"] for r in results]))
+        out["seconds_per_cell"] = float(np.mean([r["timing"]["total_s"] for r in results]))
     return out
 
 
