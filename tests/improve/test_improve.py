@@ -8,6 +8,7 @@ import pytest
 
 from connector_bc.cli import main
 from connector_bc.data.store import DemoStore
+from connector_bc.evaluation.runner import pose_to_dict
 
 
 @pytest.fixture(scope="module")
@@ -55,3 +56,17 @@ def test_a_tiny_improve_round_resumes_after_ctrl_c(tiny_run, tmp_path, monkeypat
         assert (out / name).is_file(), name
     assert json.loads((out / "round1" / "dataset.json").read_text())["path"] == str((out / "data.zarr").resolve())
     assert "| 1 |" in (out / "improve.md").read_text()
+    # the final round on fresh poses, added to the finished chain; the baseline gets the same poses
+    assert main([*args, "--resume", "--fresh-trials", "2"]) == 0
+    table = json.loads((out / "improve.json").read_text())
+    assert set(table["fresh"]) == {"0", "1"} and table["fresh"]["1"]["trials"] == 2
+    fresh = json.loads((out / "round1" / "evaluation_fresh2.json").read_text())
+    poses = [t["start_pose"] for t in fresh["episodes"]]
+    test = [pose_to_dict(t) for t in DemoStore.open(data).start_poses()["test"]]
+    assert len(poses) == 2 and not any(p == t for p in poses for t in test)
+    assert "fresh poses" in (out / "improve.md").read_text()
+    base = tmp_path / "more-demos"
+    assert main(["improve", "--policy", str(run), "--out", str(base), "--rounds", "1", "--trials", "1",
+                 "--baseline", "more-demos", "--match", str(out), "--fresh-trials", "2", "--no-progress"]) == 0
+    theirs = json.loads((base / "round1" / "evaluation_fresh2.json").read_text())
+    assert [t["start_pose"] for t in theirs["episodes"]] == poses

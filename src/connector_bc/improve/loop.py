@@ -15,6 +15,12 @@ One round r = 1..R, starting from the policy of round r-1 (round 0 is ``--policy
    corrections weighted (``--learn-from all --operator-weight W``);
 4. evaluate on the run's stored test poses (``--trials``).
 
+``--fresh-trials N``: after the last round, round 0 and the last round are also evaluated on N
+fresh poses of the tolerance region (``evaluation.runner.random_start_poses`` with
+:func:`fresh_eval_seed`), drawn from their own stream: never a test pose, never a rollout pose.
+The seed depends on ``--seed`` and the base run's training seed only, so an improve chain and its
+``--baseline more-demos`` chain are judged on the same poses.
+
 The table (``OUT/improve.md``, ``OUT/improve.json``) and the figure (``OUT/improve.png``) give
 success against round with the operator's effort: the steps it drove in that round's rollouts.
 
@@ -79,6 +85,9 @@ class ImproveConfig:
     """Epochs per round; default: the base run's."""
     trials: int = 30
     """Test trials per round on the run's stored test poses."""
+    fresh_trials: int = 0
+    """After the last round, evaluate round 0 and the last round on this many fresh poses too (the
+    module docstring); 0: none. It may be added to a finished chain with --resume."""
     seed: int = 0
     """Seed of the fresh rollout poses and of the operator."""
     demonstrator: str = "human-like-2"
@@ -99,7 +108,7 @@ class ImproveConfig:
 
     def check(self) -> ImproveConfig:
         for name, low in (("rounds", 1), ("episodes", 1), ("trials", 1), ("threads", 1), ("epochs", 1),
-                          ("demo_steps", 1)):
+                          ("demo_steps", 1), ("fresh_trials", 0)):
             value = getattr(self, name)
             if value is not None and value < low:
                 raise ValueError(f"--{name.replace('_', '-')} {value}: must be >= {low}")
@@ -118,6 +127,12 @@ class ImproveConfig:
 
 def rollout_seed(seed: int, round_: int, index: int) -> int:
     state = np.random.SeedSequence([seed, round_, index, 16]).generate_state(1)
+    return int(state[0] & 0x7FFFFFFF)
+
+
+def fresh_eval_seed(seed: int, base_seed: int) -> int:
+    """Seed of the final evaluation's fresh poses: ``--seed`` and the base run's training seed."""
+    state = np.random.SeedSequence([seed, base_seed, 17]).generate_state(1)
     return int(state[0] & 0x7FFFFFFF)
 
 
@@ -219,7 +234,7 @@ class _Chain:
                                       "another --out")
             before = json.loads(state_path.read_text())
             for key, value in before.items():
-                if key not in ("rounds", "out", "policy") and saved.get(key) != value:
+                if key not in ("rounds", "out", "policy", "fresh_trials") and saved.get(key) != value:
                     raise ValueError(f"{state_path}: --resume with {key} = {saved.get(key)}, but the run was started "
                                      f"with {value}; start a new --out for new settings")
         elif self.data.exists():
@@ -241,6 +256,20 @@ class _Chain:
         if path.is_file():
             return json.loads(path.read_text())
         result = evaluate_run(self.run_dir(round_), self.cfg.trials, progress=self.cfg.progress,
+                              realism=self.realism, other_realism=self.cfg.other_realism)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(result, indent=2))
+        return result
+
+    def evaluate_fresh(self, round_: int) -> dict[str, Any]:
+        """``round_`` on ``--fresh-trials`` fresh poses (the module docstring), cached per pose count."""
+        from connector_bc.evaluation.runs import evaluate_run
+
+        seed = fresh_eval_seed(self.cfg.seed, int(self.train_args.get("seed", 0)))
+        path = self.out / f"round{round_}" / f"evaluation_fresh{self.cfg.fresh_trials}.json"
+        if path.is_file():
+            return json.loads(path.read_text())
+        result = evaluate_run(self.run_dir(round_), self.cfg.fresh_trials, seed=seed, progress=self.cfg.progress,
                               realism=self.realism, other_realism=self.cfg.other_realism)
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps(result, indent=2))
@@ -390,6 +419,11 @@ def _row(round_: int, evaluation: dict[str, Any], lines: list[dict[str, Any]], c
     }
 
 
+def _fresh_row(evaluation: dict[str, Any]) -> dict[str, Any]:
+    return {k: evaluation.get(k) for k in ("success_rate", "successes", "trials", "time_ratio_vs_demonstrations",
+                                           "poses")}
+
+
 def _reasons(lines: list[dict[str, Any]]) -> dict[str, int]:
     out: dict[str, int] = {}
     for line in lines:
@@ -409,6 +443,8 @@ def improve_chain(cfg: ImproveConfig, base_run: Path, out: Path) -> dict[str, An
     table = {"policy": str(base_run), "out": str(out), "data": str(chain.data), "update": cfg.update,
              "learn_from": cfg.learn_from, "baseline": cfg.baseline, "realism": chain.realism.spec,
              "connector": chain.spec.name, "gate": asdict(TwinGateConfig()), "rounds": rows}
+    if cfg.fresh_trials:
+        table["fresh"] = {r: _fresh_row(chain.evaluate_fresh(r)) for r in (0, cfg.rounds)}
     write_table(table, Path(out))
     return table
 
@@ -446,8 +482,18 @@ def aggregate_tables(tables: list[dict[str, Any]]) -> dict[str, Any]:
             "reasons": {k: sum(p["reasons"].get(k, 0) for p in per) for k in {k for p in per for k in p["reasons"]}},
         })
     first = tables[0]
-    return {**{k: first[k] for k in ("update", "learn_from", "baseline", "realism", "connector", "gate")},
-            "policy": "; ".join(t["policy"] for t in tables), "seeds": len(tables), "rounds": rows}
+    out = {**{k: first[k] for k in ("update", "learn_from", "baseline", "realism", "connector", "gate")},
+           "policy": "; ".join(t["policy"] for t in tables), "seeds": len(tables), "rounds": rows}
+    if all("fresh" in t for t in tables):
+        out["fresh"] = {}
+        for r in tables[0]["fresh"]:
+            per = [t["fresh"][r] for t in tables]
+            succ, trials = sum(p["successes"] for p in per), sum(p["trials"] for p in per)
+            ratios = [p["time_ratio_vs_demonstrations"] for p in per if p["time_ratio_vs_demonstrations"] is not None]
+            out["fresh"][r] = {"success_rate": succ / trials, "successes": succ, "trials": trials,
+                               "time_ratio_vs_demonstrations": float(np.mean(ratios)) if ratios else None,
+                               "poses": "fresh poses, one seed per chain"}
+    return out
 
 
 def markdown(table: dict[str, Any]) -> str:
@@ -467,7 +513,12 @@ def markdown(table: dict[str, Any]) -> str:
             r["operator_steps"], r["operator_steps_cumulative"], r["rollouts"], r["episodes_with_takeover"],
             r["takeovers"], r["stored"], f"{r['rollout_successes']}/{r['rollouts']}" if r["rollouts"] else "-",
             reasons)) + " |")
-    return head + "\n".join(lines) + "\n"
+    fresh = ""
+    for r, f in table.get("fresh", {}).items():
+        ratio = f["time_ratio_vs_demonstrations"]
+        fresh += (f"\nround {r} on {f['trials']} fresh poses ({f['poses']}): {f['successes']}/{f['trials']} = "
+                  f"{100 * f['success_rate']:.1f} %, t_bc / t_demo {'-' if ratio is None else f'{ratio:.3f}'}\n")
+    return head + "\n".join(lines) + "\n" + fresh
 
 
 def write_table(table: dict[str, Any], out: Path) -> None:
@@ -504,5 +555,5 @@ def plot(table: dict[str, Any], path: Path) -> None:
     plt.close(fig)
 
 
-__all__ = ["ImproveConfig", "ImproveInterrupted", "fresh_poses", "improve", "improve_chain", "markdown",
+__all__ = ["ImproveConfig", "ImproveInterrupted", "fresh_eval_seed", "fresh_poses", "improve", "improve_chain", "markdown",
            "rollout_seed"]
