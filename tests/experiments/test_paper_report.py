@@ -102,3 +102,14 @@ def test_the_baselines_table_lines_up_the_profiles_and_the_papers_stride(written
     assert cells[0][:3] == ["car_door", "car_door", "stride"]
     assert cells[0][3] == "80.0" and cells[0][6] == "30.0" and cells[0][5] == "jammed 5" and cells[0][-1] == "76.7"
     assert cells[2][:3] == ["D", "positioning", "stride"] and cells[2][-1] == "—"  # the paper has no D baseline
+
+
+def test_the_page_names_table_i_rows_without_a_cell_and_gives_the_cost_per_cell(tmp_path, fake_backend):
+    hardware = dataclasses.replace(SCALES["cpu"], realism="hardware")
+    run_studies("backbones", hardware, Paths(tmp_path / "cpu-hardware"),
+                fake_backend(_score(True), fail=lambda c: c.vision == "resnet18"), command="hardware run")
+    written = render(tmp_path)
+    page = written["index"].read_text()
+    assert "Not run (no finished cell): resnet18 / 64px." in page
+    headers = [c.header for c in merged_table("backbones", written["folders"]).columns]
+    assert "s / cell · hardware" in headers and "μ_SR · hardware" in headers

@@ -21,7 +21,7 @@ from connector_bc.experiments.baseline_table import BASELINES_FOLDER, baselines_
 from connector_bc.experiments.report import PAGE_CSS, Claim, Column, StudyReport, Table, paper_values, write_report
 
 HEADLINE = {"mu_sr", "sigma_sr", "seeds", "mu_sr_k", "sigma_sr_k", "seeds_k", "mu_sr_h", "sigma_sr_h", "seeds_h",
-            "median_sr", "min_sr", "max_sr", "t_ratio"}
+            "median_sr", "min_sr", "max_sr", "t_ratio", "seconds_per_cell"}
 """The columns a profile contributes to a merged table when its table has any of them (the rest stay
 in the folder's own report); a table with none of them (Table IV's connectors, the realism and
 calibration grids) contributes every column."""
@@ -160,8 +160,9 @@ def render(root: Path, to: Path | None = None) -> dict[str, Any]:
         missing = [f.label for f in folders if name not in f.reports]
         parts.append(f"<p>{esc(status)}" + (f"; not run under {esc(', '.join(missing))}" if missing else "") + "</p>")
         for f in present:  # stale images or another demonstrator: said beside the numbers, as in the folder's report
-            if f.reports[name].demonstrator_note:
-                parts.append(f"<div class='header'><b>{esc(f.label)}:</b> {esc(f.reports[name].demonstrator_note)}</div>")
+            for note in (f.reports[name].demonstrator_note, f.reports[name].coverage_note):
+                if note:
+                    parts.append(f"<div class='header'><b>{esc(f.label)}:</b> {esc(note)}</div>")
         if name not in UNMERGED:
             parts.append(merged_table(name, folders).html())
         for f in present:

@@ -106,6 +106,9 @@ class StudyReport:
     claims: list[Claim] = field(default_factory=list)
     demonstrator_note: str = ""
     """Which non-default demonstrator made the cells and which were rendered with a stale image format, or '' (:func:`demonstrator_note`, :func:`images_note`)."""
+    coverage_note: str = ""
+    """Which of the scale's rows have no finished cell, or '': the whole-paper page repeats it, since
+    its merged table shows only rows that ran."""
 
 
 def _claim(paper: Mapping[str, Any], cid: str, verdict: str, detail: str) -> Claim:
@@ -211,10 +214,11 @@ def report_backbones(manifest, results, paper, out: Path) -> StudyReport:
              "its worker; train s / epoch: the mean epoch time.",
              f"The paper's best row: {best[1]['label']} μ_SR {best[1]['mu_sr']}, σ_SR {best[1]['sigma_sr']}, "
              f"MSE {best[1]['mse']}."]
-    if not_run:
-        notes.append(f"Not run (no finished cell): {', '.join(not_run)}.")
+    coverage = f"Not run (no finished cell): {', '.join(not_run)}." if not_run else ""
+    if coverage:
+        notes.append(coverage)
     claims = [_claim_cnn_transformer(paper, summaries)]
-    return StudyReport("backbones", manifest["title"], manifest, table, None, notes, claims)
+    return StudyReport("backbones", manifest["title"], manifest, table, None, notes, claims, coverage_note=coverage)
 
 
 def _claim_cnn_transformer(paper, summaries: Mapping[str, Mapping[str, Any]]) -> Claim:
