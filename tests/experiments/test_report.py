@@ -179,6 +179,6 @@ def test_the_backbones_table_lists_rows_without_cells_as_not_run_and_gives_the_c
         if entry["role"]["row"] == "resnet18 / 64px":
             (out / "cells" / f"{entry['key']}.json").unlink()
     backbones = (write_report(out)["dir"] / "backbones.md").read_text()
-    assert "| s / cell |" in backbones and "train s / epoch" in backbones
+    assert "| s / cell | selected epoch per seed |" in backbones and "train s / epoch" in backbones
     assert "Not run (no finished cell): resnet18 / 64px." in backbones
     assert "| resnet18 / 64px |" not in backbones and "| squeezenet1_1 / 64px |" in backbones

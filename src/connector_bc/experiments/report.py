@@ -180,6 +180,7 @@ def _row_study(manifest, results, paper_table, order: Sequence[str] | None, row_
         rows.append({"model": label_of(name) if label_of else name, "key": name, "seeds": _seeds(s, expected),
                      **{k: s.get(k) for k in ("mu_sr", "sigma_sr", "mse", "n_params", "t_inf_max_ms",
                                               "latency_device", "seconds_per_epoch", "seconds_per_cell")},
+                     "best_epochs": ", ".join(map(str, s.get("best_epochs") or [])) or None,
                      "n_params_m": None if s.get("n_params") is None else s["n_params"] / 1e6,
                      **{f"paper_{k}": p.get(k) for k in ("mu_sr", "sigma_sr", "mse", "n_params", "n_params_m",
                                                          "t_inf_max_ms")},
@@ -201,7 +202,8 @@ def report_backbones(manifest, results, paper, out: Path) -> StudyReport:
         Column("model", "Model"), Column("mu_sr", "μ_SR", _num(1)), Column("sigma_sr", "σ_SR", _num(2)),
         Column("mse", "MSE", _num(4)), Column("n_params_m", "n_θ (M)", _num(3)),
         Column("t_inf_max_ms", "t_inf,max (ms)", _num(2)), Column("seconds_per_epoch", "train s / epoch", _num(0)),
-        Column("seconds_per_cell", "s / cell", _num(0)), Column("seeds", "seeds"),
+        Column("seconds_per_cell", "s / cell", _num(0)), Column("best_epochs", "selected epoch per seed", _text),
+        Column("seeds", "seeds"),
         Column("paper_mu_sr", "paper μ_SR", _num(1)), Column("paper_sigma_sr", "paper σ_SR", _num(2)),
         Column("paper_mse", "paper MSE", _num(4)), Column("paper_n_params_m", "paper n_θ (M)", _num(1)),
         Column("paper_t_inf_max_ms", "paper t_inf,max (ms)", _num(2)),
@@ -211,7 +213,9 @@ def report_backbones(manifest, results, paper, out: Path) -> StudyReport:
     notes = [f"t_inf,max: the worst of {manifest['scale']['latency_steps']} batch-1 select_action steps per cell, "
              f"max over seeds, on {', '.join(devices) or 'the cell device'} (the cell's worker, under its load).",
              "s / cell: the mean wall time of one cell (collect its share, train, evaluate, time latency) on "
-             "its worker; train s / epoch: the mean epoch time.",
+             "its worker; train s / epoch: the mean epoch time. Selected epoch: the checkpoint that the "
+             f"selection ({manifest['scale'].get('select_by', 'val-mse')}) kept, of {manifest['scale']['epochs']}; "
+             "an early one means the validation loss rose from there.",
              f"The paper's best row: {best[1]['label']} μ_SR {best[1]['mu_sr']}, σ_SR {best[1]['sigma_sr']}, "
              f"MSE {best[1]['mse']}."]
     coverage = f"Not run (no finished cell): {', '.join(not_run)}." if not_run else ""

@@ -163,6 +163,7 @@ def summarize(results: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
         out["latency_device"] = results[0]["latency_ms"]["device"]
         out["seconds_per_epoch"] = float(np.mean([r["timing"]["seconds_per_epoch"] for r in results]))
         out["seconds_per_cell"] = float(np.mean([r["timing"]["total_s"] for r in results]))
+        out["best_epochs"] = [r["train"].get("best_epoch") for r in sorted(results, key=lambda r: r["seed"])]
     return out
 
 
