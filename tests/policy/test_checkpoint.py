@@ -148,3 +148,15 @@ def test_missing_files_and_run_directories(tmp_path):
     BCPolicy(get_preset("tiny", horizon=3), STATS).save(tmp_path / "run" / "last")
     assert resolve_checkpoint(tmp_path / "run") == tmp_path / "run" / "best"
     assert np.array_equal(_rollout(load_policy(tmp_path / "run"))[-1], _rollout(policy)[-1])
+
+
+@pytest.mark.parametrize("backbone", ["mnasnet0_5", "squeezenet1_1"])
+def test_torchvision_backbones_load_from_safetensors(tmp_path, backbone):
+    """MNASNet checks its module version on load, which a safetensors file does not carry (this
+    failed the first mnasnet0_5 cell of the Table I subset after its training)."""
+    from connector_bc.policy.vision import VisionConfig
+
+    policy, path = _saved(tmp_path, vision=VisionConfig(backbone))
+    loaded = BCPolicy.load(path)
+    for a, b in zip(_rollout(policy), _rollout(loaded)):
+        assert np.array_equal(a, b)

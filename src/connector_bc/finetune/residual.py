@@ -200,7 +200,7 @@ def save_residual(directory: str | Path, config: ResidualConfig, network, meta: 
 
 def load_residual(directory: str | Path) -> ResidualPolicy:
     """Rebuild the network from ``config.json`` and load ``model.safetensors`` (no pickle)."""
-    from connector_bc.policy.checkpoint import (CheckpointError, check_state_dict, dataclass_from_dict, load_weights,
+    from connector_bc.policy.checkpoint import (CheckpointError, check_state_dict, dataclass_from_dict, load_tensors, load_weights,
                                                 read_config_doc)
 
     config_path, weights, doc = read_config_doc(directory, "a residual")
@@ -220,7 +220,7 @@ def load_residual(directory: str | Path) -> ResidualPolicy:
         check_state_dict(network, tensors)
     except CheckpointError as err:
         raise CheckpointError(f"{weights}: {err}") from None
-    network.load_state_dict(tensors, strict=True)
+    load_tensors(network, tensors)
     meta = {k: doc[k] for k in ("base", "twin", "training") if k in doc}
     return ResidualPolicy(config, network, meta)
 

@@ -157,6 +157,17 @@ def check_state_dict(network: PolicyNetwork, tensors: dict[str, torch.Tensor]) -
             raise CheckpointError(f"tensor {key!r}: expected dtype {want.dtype}, found {got.dtype}")
 
 
+def load_tensors(module: torch.nn.Module, tensors: typing.Mapping[str, torch.Tensor], strict: bool = True) -> None:
+    """``module.load_state_dict(tensors)`` for tensors read from a safetensors file. Such a file holds
+    no module versions (``state_dict()._metadata``), and torchvision's MNASNet refuses a state dict
+    without its version ("version should be set to 1 or 2 instead of None"). The weights were saved
+    by this code's modules, so the module's own versions go with them."""
+    state = dict(tensors)
+    state = type(module.state_dict())(state)  # an OrderedDict, which can carry _metadata
+    state._metadata = module.state_dict()._metadata  # type: ignore[attr-defined]
+    module.load_state_dict(state, strict=strict)
+
+
 def load_network(directory: str | Path) -> tuple[PolicyConfig, dict, torch.nn.Module]:
     """Rebuild the network from the checkpoint alone (no pretrained download) and load its weights."""
     config, stats, tensors = read_checkpoint(directory)
@@ -164,7 +175,7 @@ def load_network(directory: str | Path) -> tuple[PolicyConfig, dict, torch.nn.Mo
     network = build_network(build_cfg)
     network.config = config
     check_state_dict(network, tensors)
-    network.load_state_dict(tensors, strict=True)
+    load_tensors(network, tensors)
     return config, stats, network
 
 

@@ -15,7 +15,7 @@ from typing import Any
 import torch
 from safetensors.torch import load_file, save_file
 
-from connector_bc.policy.checkpoint import CheckpointError, file_sha256
+from connector_bc.policy.checkpoint import CheckpointError, file_sha256, load_tensors
 
 STATE_FILE = "state.json"
 MODEL_FILE = "model.safetensors"
@@ -56,7 +56,7 @@ def load_state(directory: Path, model: torch.nn.Module, optimizer: torch.optim.O
         if file_sha256(directory / name) != expected:
             raise CheckpointError(f"{directory / name} is corrupted: its SHA-256 does not match {path}; "
                                   "resume is refused (train a new run, or restore the file)")
-    model.load_state_dict(load_file(str(directory / MODEL_FILE)))
+    load_tensors(model, load_file(str(directory / MODEL_FILE)))
     tensors = load_file(str(directory / OPTIM_FILE))
     torch.set_rng_state(tensors.pop("torch_rng"))
     slots: dict[int, dict[str, torch.Tensor]] = {}
