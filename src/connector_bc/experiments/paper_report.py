@@ -139,7 +139,11 @@ def render(root: Path, to: Path | None = None) -> dict[str, Any]:
     folders = load_folders(root)
     paper = paper_values()
     esc = html.escape
-    names = list(dict.fromkeys(n for f in folders for n in f.reports))
+    # the paper's order, whichever folder ran a study first (Table I ran under `hardware` only)
+    from connector_bc.experiments.studies import PAPER_ORDER
+
+    found = list(dict.fromkeys(n for f in folders for n in f.reports))
+    names = sorted(found, key=lambda n: (PAPER_ORDER.index(n) if n in PAPER_ORDER else len(PAPER_ORDER), found.index(n)))
     parts = ["<!doctype html><html><head><meta charset='utf-8'><title>connector-bc: the whole paper in the twin"
              f"</title><style>{PAGE_CSS}</style></head><body>", "<h1>The paper's studies in the twin, profile by profile</h1>",
              "<p>Every number below is rendered from the cell results of the folders listed here; each folder's "
