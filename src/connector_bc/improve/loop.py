@@ -250,26 +250,21 @@ class _Chain:
         return self.base_run if round_ == 0 else self.out / f"round{round_}"
 
     def evaluate(self, round_: int) -> dict[str, Any]:
-        from connector_bc.evaluation.runs import evaluate_run
-
-        path = self.out / f"round{round_}" / EVAL_FILE
-        if path.is_file():
-            return json.loads(path.read_text())
-        result = evaluate_run(self.run_dir(round_), self.cfg.trials, progress=self.cfg.progress,
-                              realism=self.realism, other_realism=self.cfg.other_realism)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(result, indent=2))
-        return result
+        """``round_`` on the run's stored test poses (``--trials``), cached."""
+        return self._evaluation(round_, EVAL_FILE, self.cfg.trials, None)
 
     def evaluate_fresh(self, round_: int) -> dict[str, Any]:
         """``round_`` on ``--fresh-trials`` fresh poses (the module docstring), cached per pose count."""
+        seed = fresh_eval_seed(self.cfg.seed, int(self.train_args.get("seed", 0)))
+        return self._evaluation(round_, f"evaluation_fresh{self.cfg.fresh_trials}.json", self.cfg.fresh_trials, seed)
+
+    def _evaluation(self, round_: int, name: str, trials: int, seed: int | None) -> dict[str, Any]:
         from connector_bc.evaluation.runs import evaluate_run
 
-        seed = fresh_eval_seed(self.cfg.seed, int(self.train_args.get("seed", 0)))
-        path = self.out / f"round{round_}" / f"evaluation_fresh{self.cfg.fresh_trials}.json"
+        path = self.out / f"round{round_}" / name
         if path.is_file():
             return json.loads(path.read_text())
-        result = evaluate_run(self.run_dir(round_), self.cfg.fresh_trials, seed=seed, progress=self.cfg.progress,
+        result = evaluate_run(self.run_dir(round_), trials, seed=seed, progress=self.cfg.progress,
                               realism=self.realism, other_realism=self.cfg.other_realism)
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps(result, indent=2))

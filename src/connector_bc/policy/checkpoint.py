@@ -162,9 +162,9 @@ def load_tensors(module: torch.nn.Module, tensors: typing.Mapping[str, torch.Ten
     no module versions (``state_dict()._metadata``), and torchvision's MNASNet refuses a state dict
     without its version ("version should be set to 1 or 2 instead of None"). The weights were saved
     by this code's modules, so the module's own versions go with them."""
-    state = dict(tensors)
-    state = type(module.state_dict())(state)  # an OrderedDict, which can carry _metadata
-    state._metadata = module.state_dict()._metadata  # type: ignore[attr-defined]
+    own = module.state_dict()
+    state = type(own)(tensors)  # an OrderedDict, which can carry _metadata
+    state._metadata = own._metadata  # type: ignore[attr-defined]
     module.load_state_dict(state, strict=strict)
 
 
