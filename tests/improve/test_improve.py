@@ -70,3 +70,6 @@ def test_a_tiny_improve_round_resumes_after_ctrl_c(tiny_run, tmp_path, monkeypat
                  "--baseline", "more-demos", "--match", str(out), "--fresh-trials", "2", "--no-progress"]) == 0
     theirs = json.loads((base / "round1" / "evaluation_fresh2.json").read_text())
     assert [t["start_pose"] for t in theirs["episodes"]] == poses
+    for name in ("evaluation.json", "evaluation_fresh2.json"):  # round 0 is the same policy on the same poses
+        mine, matched = (json.loads((d / "round0" / name).read_text()) for d in (base, out))
+        assert mine.pop("copied_from") == str(out / "round0" / name) and mine == matched

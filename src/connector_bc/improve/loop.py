@@ -27,7 +27,8 @@ success against round with the operator's effort: the steps it drove in that rou
 ``--baseline more-demos``: the equal-effort comparison. Each round records plain demonstrations
 by the same demonstrator (no policy) from fresh poses until their steps reach that round's
 operator steps of the improve run given by ``--match DIR`` (or ``--demo-steps N``), then trains
-and evaluates as above.
+and evaluates as above. Its round 0 is the same policy on the same poses as the matched chain's,
+so it takes that chain's round-0 evaluations (recorded as ``copied_from``) when they exist.
 
 Layout: ``OUT/data.zarr`` (a copy of the run's dataset plus the new episodes; ``--data`` elsewhere),
 ``OUT/round<r>/`` (a training run, ``rollouts.jsonl`` with one line per rollout, ``evaluation.json``),
@@ -264,11 +265,31 @@ class _Chain:
         path = self.out / f"round{round_}" / name
         if path.is_file():
             return json.loads(path.read_text())
+        shared = self._matched_round0(name, trials, seed) if round_ == 0 else None
+        if shared is not None:  # the same base run on the same poses: the same evaluation, not run twice
+            path.parent.mkdir(parents=True, exist_ok=True)
+            result = dict(json.loads(shared.read_text()), copied_from=str(shared))
+            path.write_text(json.dumps(result, indent=2))
+            return result
         result = evaluate_run(self.run_dir(round_), trials, seed=seed, progress=self.cfg.progress,
                               realism=self.realism, other_realism=self.cfg.other_realism)
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps(result, indent=2))
         return result
+
+    def _matched_round0(self, name: str, trials: int, seed: int | None) -> Path | None:
+        """``--match DIR``'s round-0 evaluation ``name`` when it judged this base run on these poses and profile."""
+        if self.cfg.match is None:
+            return None
+        match = Path(self.cfg.match)
+        path, state = match / "round0" / name, match / STATE_FILE
+        if not (path.is_file() and state.is_file()):
+            return None
+        theirs, result = json.loads(state.read_text()), json.loads(path.read_text())
+        poses = "dataset test poses" if seed is None else f"fresh poses, seed {seed}"
+        same = (Path(theirs.get("base_run", "")).resolve() == self.base_run.resolve() and result.get("poses") == poses
+                and result.get("trials") == trials and result.get("realism") == self.realism.spec)
+        return path if same else None
 
     def _target_steps(self, round_: int) -> int:
         cfg = self.cfg
