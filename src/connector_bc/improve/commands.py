@@ -9,6 +9,11 @@ from connector_bc.improve.loop import ImproveConfig
 
 def improve(argv: list[str], prog: str) -> int:
     cfg = tyro.cli(ImproveConfig, args=argv, prog=prog)
+    import torch
+
+    # --threads covers the rollouts and evaluations too, not only the training: torch's default (every
+    # core) in two jobs on two cores made each 300-step trial about 11 s instead of about 3 s
+    torch.set_num_threads(cfg.threads)
     from connector_bc.improve.loop import improve as run, markdown
 
     tables = run(cfg)  # an interruption (ImproveInterrupted) ends the command in cli.main, exit 130

@@ -105,6 +105,7 @@ class ImproveConfig:
     """--baseline more-demos without --match: demo steps per round."""
     resume: bool = False
     threads: int = 1
+    """torch CPU threads for the rollouts, evaluations and training."""
     progress: bool = True
 
     def check(self) -> ImproveConfig:
