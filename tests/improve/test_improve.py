@@ -73,3 +73,10 @@ def test_a_tiny_improve_round_resumes_after_ctrl_c(tiny_run, tmp_path, monkeypat
     for name in ("evaluation.json", "evaluation_fresh2.json"):  # round 0 is the same policy on the same poses
         mine, matched = (json.loads((d / "round0" / name).read_text()) for d in (base, out))
         assert mine.pop("copied_from") == str(out / "round0" / name) and mine == matched
+    rep = tmp_path / "report"
+    assert main(["improve", "report", "--chains", str(out), "--baselines", str(base), "--out", str(rep)]) == 0
+    report = json.loads((rep / "improve_report.json").read_text())
+    assert [r["round"] for r in report["more_demos"]["rounds"]] == [0, 1]
+    assert report["corrections"]["fresh"]["1"]["trials"] == 2 and (rep / "improve_report.png").is_file()
+    assert "| 1 |" in (rep / "improve_report.md").read_text()
+    assert main(["improve", "report", "--chains", str(out), "--baselines", str(out), "--out", str(rep)]) == 2

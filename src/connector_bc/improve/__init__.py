@@ -4,5 +4,6 @@
   SpaceMouse), plugged into ``rollout.run_episode(gate=...)``;
 - ``loop.py``: ``connector-bc improve``, rounds of gated rollouts, recorded corrections,
   fine-tuning or retraining and evaluation, with the equal-effort more-demos baseline;
+- ``report.py``: ``connector-bc improve report``, the chains of several seeds beside their baselines;
 - ``commands.py``: the command line.
 """
