@@ -15,25 +15,16 @@ cd "$(dirname "$0")/.."
 connector=${1:?connector: car_door, car_door_variants, A, B, C or D}
 shift
 seeds=("${@:-0 1 2}")
-manifest=docs/results/studies/cpu-hardware/studies/connectors.json
-runs=runs/studies-cpu-hardware/runs
 out=runs/improve-hardware
 export MUJOCO_GL=egl
 
 base_run() {  # the Table IV cell of ($connector, seed $1)
-  .venv/bin/python - "$manifest" "$connector" "$1" <<'EOF'
-import json, sys
-manifest, row, seed = json.load(open(sys.argv[1])), sys.argv[2], int(sys.argv[3])
-keys = [e["key"] for e in manifest["entries"] if e["role"]["row"] == row and e["seed"] == seed]
-if len(keys) != 1:
-    sys.exit(f"{sys.argv[1]}: entries with row {row!r}, seed {seed}: {len(keys)}, expected 1")
-print(keys[0])
-EOF
+  .venv/bin/python scripts/table4_cell.py "$connector" "$1"
 }
 
 if [ "$connector" = car_door_variants ]; then
   connector=car_door
-  run="$runs/$(base_run 0)"
+  run=$(base_run 0)
   common=(--policy "$run" --rounds 3 --episodes 20 --trials 30 --threads 1 --resume)  # the 30 stored poses only
   .venv/bin/connector-bc improve "${common[@]}" --out "$out/car_door/seed0-all" --learn-from all --epochs 3
   .venv/bin/connector-bc improve "${common[@]}" --out "$out/car_door/seed0-retrain" --update retrain
@@ -41,7 +32,7 @@ if [ "$connector" = car_door_variants ]; then
 fi
 
 for seed in ${seeds[@]}; do
-  run="$runs/$(base_run "$seed")"
+  run=$(base_run "$seed")
   [ -f "$run/best/model.safetensors" ] || { echo "$run: not trained; run study connectors first" >&2; exit 2; }
   if [ "$connector" = car_door ]; then
     chain="$out/car_door/seed$seed"

@@ -11,20 +11,11 @@ connector=${1:?connector: car_door, A, B, C or D}
 steps=${2:?env steps}
 shift 2
 seeds=("${@:-0 1 2}")
-manifest=docs/results/studies/cpu-hardware/studies/connectors.json
-runs=runs/studies-cpu-hardware/runs
 out=runs/residual-hardware/$connector
 export MUJOCO_GL=egl
 
 base_run() {  # the Table IV cell of ($connector, seed $1)
-  .venv/bin/python - "$manifest" "$connector" "$1" <<'PY'
-import json, sys
-manifest, row, seed = json.load(open(sys.argv[1])), sys.argv[2], int(sys.argv[3])
-keys = [e["key"] for e in manifest["entries"] if e["role"]["row"] == row and e["seed"] == seed]
-if len(keys) != 1:
-    sys.exit(f"{sys.argv[1]}: entries with row {row!r}, seed {seed}: {len(keys)}, expected 1")
-print(keys[0])
-PY
+  .venv/bin/python scripts/table4_cell.py "$connector" "$1"
 }
 
 evaluate() {  # evaluate JSON RESIDUAL [--seed S --trials N]
@@ -35,7 +26,7 @@ evaluate() {  # evaluate JSON RESIDUAL [--seed S --trials N]
 }
 
 for seed in ${seeds[@]}; do
-  run="$runs/$(base_run "$seed")"
+  run=$(base_run "$seed")
   res="$out/seed$seed"
   [ -f "$run/best/model.safetensors" ] || { echo "$run: not trained; run study connectors first" >&2; exit 2; }
   .venv/bin/connector-bc finetune-rl --policy "$run" --out "$res/residual" --steps "$steps" --envs "${ENVS:-1}" \
