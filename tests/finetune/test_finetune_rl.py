@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -73,6 +74,7 @@ def test_a_few_hundred_ppo_steps_with_ctrl_c_resume_and_evaluate(tiny_run, tmp_p
     (["--steps", "0"], "--steps 0: must be >= 1"),
     (["--envs", "0"], "--envs 0: must be >= 1"),
     (["--gamma", "1.5"], "--gamma 1.5: must be in (0, 1]"),
+    (["--target-kl", "0"], "--target-kl 0.0: must be > 0"),
 ])
 def test_bad_values_are_one_line_errors(tiny_run, tmp_path, capsys, flags, expected):
     assert main(["finetune-rl", "--policy", str(tiny_run), "--out", str(tmp_path / "r"), *flags]) == 2
@@ -89,3 +91,11 @@ def test_missing_runs_and_residuals_are_one_line_errors(tiny_run, tmp_path, caps
     assert len(err.splitlines()) == 1 and f"--residual {tmp_path / 'none'}: no config.json there" in err, err
     assert main(["evaluate", "--policy", "expert", "--trials", "1", "--residual", str(tmp_path)]) == 2
     assert "only for a trained run" in capsys.readouterr().err
+
+
+def test_target_kl_reaches_ppo_only_when_set():
+    from connector_bc.finetune.train import FinetuneConfig
+
+    # left out of the saved settings when unset, so a residual trained before the flag still resumes
+    assert "target_kl" not in FinetuneConfig(policy=Path("run")).ppo_kwargs()
+    assert FinetuneConfig(policy=Path("run"), target_kl=0.02).check().ppo_kwargs()["target_kl"] == 0.02

@@ -91,6 +91,10 @@ class FinetuneConfig:
     """PPO's clipping of the probability ratio."""
     ent_coef: float = 0.0
     """Entropy bonus weight."""
+    target_kl: float | None = None
+    """Stop a PPO iteration's epochs once the approximate KL to the rollout policy passes 1.5x this
+    (SB3's target_kl); None: all --n-epochs. With one twin process the rollouts are small, and the
+    defaults gave KL 0.05-0.12 and clip fractions 0.4-0.6 per iteration on the car door (docs/finetune.md)."""
     seed: int = 0
     """Seed of PPO (torch, the action noise) and of the twin processes' start poses."""
     checkpoint_every: int = 10_000
@@ -115,6 +119,8 @@ class FinetuneConfig:
         for name in ("lr", "clip_range"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"--{name.replace('_', '-')} {getattr(self, name)}: must be > 0")
+        if self.target_kl is not None and not self.target_kl > 0:
+            raise ValueError(f"--target-kl {self.target_kl}: must be > 0 (or leave it out)")
         for name in ("progress_weight", "ent_coef"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"--{name.replace('_', '-')} {getattr(self, name)}: must be >= 0")
@@ -129,7 +135,9 @@ class FinetuneConfig:
     def ppo_kwargs(self) -> dict[str, Any]:
         return {"learning_rate": self.lr, "n_steps": self.n_steps, "batch_size": self.batch_size,
                 "n_epochs": self.n_epochs, "gamma": self.gamma, "gae_lambda": self.gae_lambda,
-                "clip_range": self.clip_range, "ent_coef": self.ent_coef}
+                "clip_range": self.clip_range, "ent_coef": self.ent_coef,
+                # only when set, so that a residual trained before the flag existed still resumes
+                **({} if self.target_kl is None else {"target_kl": self.target_kl})}
 
 
 @dataclass(frozen=True)
