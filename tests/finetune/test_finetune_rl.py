@@ -93,9 +93,9 @@ def test_missing_runs_and_residuals_are_one_line_errors(tiny_run, tmp_path, caps
     assert "only for a trained run" in capsys.readouterr().err
 
 
-def test_target_kl_reaches_ppo_only_when_set():
+def test_target_kl_reaches_ppo_only_when_set_and_is_set_by_default():
     from connector_bc.finetune.train import FinetuneConfig
 
     # left out of the saved settings when unset, so a residual trained before the flag still resumes
-    assert "target_kl" not in FinetuneConfig(policy=Path("run")).ppo_kwargs()
-    assert FinetuneConfig(policy=Path("run"), target_kl=0.02).check().ppo_kwargs()["target_kl"] == 0.02
+    assert "target_kl" not in FinetuneConfig(policy=Path("run"), target_kl=None).ppo_kwargs()
+    assert FinetuneConfig(policy=Path("run")).check().ppo_kwargs()["target_kl"] == 0.02

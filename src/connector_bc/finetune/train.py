@@ -75,11 +75,14 @@ class FinetuneConfig:
     """w of the depth-progress shaping term (finetune/env.py); 0: the sparse success reward alone."""
     max_steps: int = 300
     """Steps per training episode before truncation (the twin's 300 = 15 s, as evaluate runs them)."""
-    lr: float = 3e-4
-    """Adam learning rate of PPO."""
-    n_steps: int = 512
+    lr: float = 1e-4
+    """Adam learning rate of PPO. The first defaults (3e-4, --n-steps 512, --batch-size 64, no
+    --target-kl) moved the policy too far per iteration with one twin process (approx KL 0.05-0.12,
+    clip fraction 0.4-0.6, the critic's explained variance below 0) and lowered the car door's
+    success under `hardware`; these keep KL near 0.02 (docs/results/residual/README.md)."""
+    n_steps: int = 2048
     """Steps per process per PPO iteration (the rollout length)."""
-    batch_size: int = 64
+    batch_size: int = 256
     """PPO minibatch size (env steps)."""
     n_epochs: int = 10
     """PPO epochs over each rollout."""
@@ -91,10 +94,9 @@ class FinetuneConfig:
     """PPO's clipping of the probability ratio."""
     ent_coef: float = 0.0
     """Entropy bonus weight."""
-    target_kl: float | None = None
+    target_kl: float | None = 0.02
     """Stop a PPO iteration's epochs once the approximate KL to the rollout policy passes 1.5x this
-    (SB3's target_kl); None: all --n-epochs. With one twin process the rollouts are small, and the
-    defaults gave KL 0.05-0.12 and clip fractions 0.4-0.6 per iteration on the car door (docs/finetune.md)."""
+    (SB3's target_kl); None: all --n-epochs."""
     seed: int = 0
     """Seed of PPO (torch, the action noise) and of the twin processes' start poses."""
     checkpoint_every: int = 10_000
