@@ -30,12 +30,13 @@ evaluate() {  # evaluate JSON RESIDUAL [--seed S --trials N]
 for seed in ${seeds[@]}; do
   run=$(base_run "$seed")
   res="$out/seed$seed"
+  residual_dir="$res/residual-kl"
   [ -f "$run/best/model.safetensors" ] || { echo "$run: not trained; run study connectors first" >&2; exit 2; }
-  .venv/bin/connector-bc finetune-rl --policy "$run" --out "$res/residual-kl" --steps "$steps" --envs "${ENVS:-1}" \
+  .venv/bin/connector-bc finetune-rl --policy "$run" --out "$residual_dir" --steps "$steps" --envs "${ENVS:-1}" \
     --seed "$seed" --threads 1
   fresh=$((1000 + seed))  # fresh poses: never a test pose; the same for BC and BC + residual
   evaluate "$res/bc_test30.json" none --trials 30
-  evaluate "$res/residual-kl_test30_${steps}.json" "$res/residual-kl" --trials 30
+  evaluate "${residual_dir}_test30_${steps}.json" "$residual_dir" --trials 30
   evaluate "$res/bc_fresh100.json" none --seed "$fresh" --trials 100
-  evaluate "$res/residual-kl_fresh100_${steps}.json" "$res/residual-kl" --seed "$fresh" --trials 100
+  evaluate "${residual_dir}_fresh100_${steps}.json" "$residual_dir" --seed "$fresh" --trials 100
 done

@@ -96,6 +96,6 @@ def test_missing_runs_and_residuals_are_one_line_errors(tiny_run, tmp_path, caps
 def test_target_kl_reaches_ppo_only_when_set_and_is_set_by_default():
     from connector_bc.finetune.train import FinetuneConfig
 
-    # left out of the saved settings when unset, so a residual trained before the flag still resumes
+    # left out of the residual's training record when None, as it was before the flag existed
     assert "target_kl" not in FinetuneConfig(policy=Path("run"), target_kl=None).ppo_kwargs()
     assert FinetuneConfig(policy=Path("run")).check().ppo_kwargs()["target_kl"] == 0.02

@@ -77,9 +77,10 @@ class FinetuneConfig:
     """Steps per training episode before truncation (the twin's 300 = 15 s, as evaluate runs them)."""
     lr: float = 1e-4
     """Adam learning rate of PPO. The first defaults (3e-4, --n-steps 512, --batch-size 64, no
-    --target-kl) moved the policy too far per iteration with one twin process (approx KL 0.05-0.12,
-    clip fraction 0.4-0.6, the critic's explained variance below 0) and lowered the car door's
-    success under `hardware`; these keep KL near 0.02 (docs/results/residual/README.md)."""
+    --target-kl) moved the policy too far per iteration with one twin process (approx KL 0.13 and
+    clip fraction 0.56 over the second half of 150k steps, the critic's explained variance below 0)
+    and lowered the car door's success under `hardware`; these keep KL at 0.009-0.015
+    (docs/results/residual/README.md)."""
     n_steps: int = 2048
     """Steps per process per PPO iteration (the rollout length)."""
     batch_size: int = 256
@@ -138,7 +139,7 @@ class FinetuneConfig:
         return {"learning_rate": self.lr, "n_steps": self.n_steps, "batch_size": self.batch_size,
                 "n_epochs": self.n_epochs, "gamma": self.gamma, "gae_lambda": self.gae_lambda,
                 "clip_range": self.clip_range, "ent_coef": self.ent_coef,
-                # only when set, so that a residual trained before the flag existed still resumes
+                # left out when None, so that the residual's config.json reads as it did before the flag
                 **({} if self.target_kl is None else {"target_kl": self.target_kl})}
 
 
