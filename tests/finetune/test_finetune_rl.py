@@ -99,3 +99,18 @@ def test_target_kl_reaches_ppo_only_when_set_and_is_set_by_default():
     # left out of the residual's training record when None, as it was before the flag existed
     assert "target_kl" not in FinetuneConfig(policy=Path("run"), target_kl=None).ppo_kwargs()
     assert FinetuneConfig(policy=Path("run")).check().ppo_kwargs()["target_kl"] == 0.02
+
+
+def test_a_residual_saved_before_target_kl_resumes_only_under_target_kl_none(tmp_path):
+    from connector_bc.finetune.train import _check_settings
+    from connector_bc.training.trainer import ResumeMismatch
+
+    def settings(**finetune):
+        return {"finetune": {"lr": "0.0003", **finetune}, "base": {"kind": "ff"}, "twin": {"connector": "car_door"}}
+
+    older = settings()  # saved before --target-kl existed: it ran every PPO epoch
+    _check_settings(tmp_path / "s.json", older, settings(target_kl="None"))
+    with pytest.raises(ResumeMismatch, match=r"finetune.target_kl = None, but this run asks for 0.02"):
+        _check_settings(tmp_path / "s.json", older, settings(target_kl="0.02"))
+    with pytest.raises(ResumeMismatch, match=r"finetune.new_flag = None, but this run asks for 1"):
+        _check_settings(tmp_path / "s.json", older, settings(target_kl="None", new_flag="1"))

@@ -268,13 +268,20 @@ def _trim_episodes(train_dir: Path, upto: int) -> None:
     path.write_text("".join(line + "\n" for line in keep))
 
 
+BEFORE_THE_SETTING_EXISTED = {"target_kl": "None"}  # as saved: str(value)
+"""What a run saved before a setting was added ran with: an older residual saved no ``target_kl``
+and ran every epoch, so it continues only under ``--target-kl None``."""
+
+
 def _check_settings(path: Path, saved: dict[str, Any], now: dict[str, Any]) -> None:
     from connector_bc.training.trainer import ResumeMismatch
 
     for section in ("finetune", "base", "twin"):
-        for key, value in saved[section].items():
+        for key in saved[section].keys() | now[section].keys():
             if section == "finetune" and key in RESUMABLE:
                 continue
+            missing = BEFORE_THE_SETTING_EXISTED if section == "finetune" else {}
+            value = saved[section].get(key, missing.get(key))
             if now[section].get(key) != value:
                 raise ResumeMismatch(f"{path}: {section}.{key} = {value}, but this run asks for "
                                      f"{now[section].get(key)}; rerun with the same settings to continue, or "
