@@ -7,6 +7,7 @@
 - ``env.py``: the Gymnasium wrapper PPO trains in, with the reward and its shaping term;
 - ``train.py``: ``connector-bc finetune-rl``, Stable-Baselines3 PPO on E twin processes, with
   checkpoints, resume and TensorBoard;
+- ``report.py``: ``finetune-rl report``, BC against BC + residual over seeds, with the learning curves;
 - ``commands.py``: the command line.
 
 docs/finetune.md says how to run it and what is measured.
