@@ -191,7 +191,9 @@ def markdown(report: dict[str, Any]) -> str:
                 f"steps over {e['from_steps']:,.0f}–{e['to_steps']:,.0f} ({e['episodes']} episodes; the line ends at "
                 f"{100 * e['at_end']:.1f} %)")
         if not e["rises"]:
-            lines.append(head + "; it does not rise measurably, so no extrapolation to the aim can be drawn")
+            trend = "it falls (by more than 2 SE)" if e["slope_per_100k"] < -2 * e["slope_se_per_100k"] else \
+                "it does not rise measurably"
+            lines.append(head + f"; {trend}, so no extrapolation to the aim can be drawn")
         else:
             lines.append(head + f"; it would reach the aim at {e['steps_to_aim']:,.0f} env steps, about "
                          f"{e['hours_to_aim']:.1f} h per seed at the measured {e['env_steps_per_s']:.0f} env steps/s")
