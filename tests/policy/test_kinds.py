@@ -141,3 +141,41 @@ def test_diffusion_inference_steps_and_sampling_are_deterministic_per_episode():
     assert float(a.abs().max()) <= 1.0  # clip_sample
     policy.network.set_inference_steps(2)
     assert policy.config.diffusion.inference_steps == 2
+
+
+def test_act_works_in_standardised_actions_with_the_training_splits_statistics(tmp_path):
+    """ACT's beta assumes unit-variance actions: it fits its targets standardised and returns the
+    chunk in the action units; the statistics travel with the weights."""
+    config = get_preset("tiny", kind="act")
+    policy = BCPolicy(config, STATS)
+    net = policy.network
+    actions = torch.randn(500, 6) * torch.tensor([0.1, 0.2, 0.15, 0.0, 0.0, 0.05]) + 0.3
+    net.fit_action_stats(actions)
+    net.eval()  # no dropout: the two passes must agree
+    assert torch.allclose(net.action_mean, actions.mean(0))
+    assert torch.allclose(net.action_std[[0, 1, 2, 5]], actions.std(0)[[0, 1, 2, 5]])
+    assert torch.equal(net.action_std[[3, 4]], torch.ones(2))  # an axis that never moves keeps std 1
+    batch = _batch(config)
+    images, wrench = policy._inputs(batch)
+    with torch.no_grad():
+        w, img = net._observation(images, wrench)
+        raw = net._decode(torch.zeros(len(images), config.act.latent_dim), w, img)
+        assert torch.allclose(net(images, wrench), raw * net.action_std + net.action_mean)
+    policy.save(tmp_path / "ckpt")
+    loaded = BCPolicy.load(tmp_path / "ckpt")
+    assert torch.equal(loaded.network.action_std, net.action_std) and torch.equal(loaded.network.action_mean, net.action_mean)
+
+
+def test_training_fits_acts_action_statistics_on_the_training_split(tmp_path):
+    from connector_bc.data.dataset import DemoDataset
+    from connector_bc.data.synthetic import write_synthetic_store
+    from connector_bc.training.config import TrainConfig
+    from connector_bc.training.trainer import train_run
+
+    store = tmp_path / "demos.zarr"
+    write_synthetic_store(store, image_size=get_preset("tiny", kind="act").image_size)
+    train_run(TrainConfig(data=store, out=tmp_path / "run", preset="tiny", policy="act", epochs=1, progress=False),
+              0, tmp_path / "run")
+    loaded = BCPolicy.load(tmp_path / "run" / "best")
+    actions = torch.from_numpy(DemoDataset(store, "train").actions())
+    assert torch.allclose(loaded.network.action_mean, actions.mean(0), atol=1e-6)

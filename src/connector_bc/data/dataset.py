@@ -181,6 +181,12 @@ class DemoDataset(torch.utils.data.Dataset):
 
         return compute_stats(take("wrench"), take("image"), self.config.std_floor)
 
+    def actions(self) -> np.ndarray:
+        """(N, 6) float32: every step's action in this split's episodes (what a policy that
+        standardises its targets fits its statistics on)."""
+        slices = [self.store.episode_slice(int(e)) for e in self.episodes]
+        return np.concatenate([self._arrays.window("action", np.arange(sl.start, sl.stop)) for sl in slices]).astype(np.float32)
+
     def _build_index(self) -> np.ndarray:
         rows = []
         for e in self.episodes:

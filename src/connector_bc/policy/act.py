@@ -21,6 +21,11 @@
 - **Loss**: L1 over the chunk (masked like the paper's MSE) + ``kl_weight`` x KL(q(z | chunk, obs)
   || N(0, I)), KL summed over z's dimensions and averaged over the batch, as ACT. At inference
   z = 0 (the prior's mean).
+- **Standardised actions**, as ACT (its dataset's norm_stats) and LeRobot (MEAN_STD): the CVAE
+  encoder reads and the decoder predicts (a - mean) / std per axis, with the training split's
+  statistics (:meth:`ACTNetwork.fit_action_stats`, saved as buffers with the weights); the chunk
+  it returns is in the action units. Without it, beta = 10 on our unstandardised actions (std
+  0.12-0.16) collapsed the model to the mean chunk.
 
 Sizes (``cpu`` preset, the kind's default; presets.py) against ACT's (its paper and code):
 
@@ -174,8 +179,27 @@ class ACTNetwork(nn.Module):
         self.cvae = _encoder(d, a, a.cvae_layers)
         self.register_buffer("cvae_pos", sinusoid(3 + h, d), persistent=False)  # (3 + h, d)
         self.latent_out = nn.Linear(d, 2 * a.latent_dim)
+        # ACT's beta is set for actions standardised to mean 0, std 1 (its dataset's norm_stats, and
+        # LeRobot's MEAN_STD for ACT); ours are in the action units (std 0.12-0.16 per force axis
+        # on the car door), where beta = 10 outweighs the L1 ~7x more and the posterior and the
+        # decoder collapse to the mean chunk (val MSE at z = 0 no better than the mean's, 0% success:
+        # docs/results/policies). The CVAE therefore works in standardised actions; the training
+        # set's statistics (fit_action_stats) are saved with the weights.
+        self.register_buffer("action_mean", torch.zeros(ACTION_DIM))
+        self.register_buffer("action_std", torch.ones(ACTION_DIM))
 
     # ------------------------------------------------------------------ pieces
+
+    def fit_action_stats(self, actions: torch.Tensor, floor: float = 1e-3) -> None:
+        """Set the standardisation from the training split's actions (N, 6); an axis that never
+        moves (std below ``floor``, e.g. Tx, Ty) keeps std 1."""
+        actions = torch.as_tensor(actions, dtype=torch.float32).reshape(-1, ACTION_DIM)
+        std = actions.std(0)
+        self.action_mean.copy_(actions.mean(0))
+        self.action_std.copy_(torch.where(std < floor, torch.ones_like(std), std))
+
+    def _standardise(self, actions: torch.Tensor) -> torch.Tensor:
+        return (actions - self.action_mean) / self.action_std
 
     def _observation(self, images: torch.Tensor, wrench: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """(wrench token (B, 1, d), image tokens (B, n, d) with their positions)."""
@@ -194,11 +218,11 @@ class ACTNetwork(nn.Module):
         fixed = torch.cat([zt, w], dim=1) + self.token_pos  # (B, 2, d)
         memory = self.encoder(torch.cat([fixed, img], dim=1))  # (B, 2 + n, d)
         tgt = self.queries.unsqueeze(0).expand(z.shape[0], -1, -1)  # (B, h, d)
-        return self.action_out(self.decoder(tgt, memory))  # (B, h, 6)
+        return self.action_out(self.decoder(tgt, memory))  # (B, h, 6), standardised
 
     def posterior(self, w: torch.Tensor, img: torch.Tensor, actions: torch.Tensor,
                   action_mask: torch.Tensor | None) -> tuple[torch.Tensor, torch.Tensor]:
-        """(mu, log sigma^2) of q(z | chunk, observation), each (B, latent)."""
+        """(mu, log sigma^2) of q(z | chunk, observation), each (B, latent); ``actions`` standardised."""
         b = actions.shape[0]
         tokens = torch.cat([self.cls.expand(b, -1, -1), w, img.mean(1, keepdim=True), self.action_in(actions)], 1)
         tokens = tokens + self.cvae_pos  # (B, 3 + h, d)
@@ -217,7 +241,8 @@ class ACTNetwork(nn.Module):
         token, the observation summary the CVAE encoder reads too."""
         w, img = self._observation(images, wrench)
         z = torch.zeros(images.shape[0], self.config.act.latent_dim, device=images.device, dtype=images.dtype)
-        return self._decode(z, w, img), torch.cat([w[:, 0], img.mean(1)], dim=1)
+        chunk = self._decode(z, w, img) * self.action_std + self.action_mean
+        return chunk, torch.cat([w[:, 0], img.mean(1)], dim=1)
 
     def forward(self, images: torch.Tensor, wrench: torch.Tensor) -> torch.Tensor:
         """The chunk at z = 0: (B, k, H, W), (B, k, 6) -> (B, h, 6)."""
@@ -227,10 +252,11 @@ class ACTNetwork(nn.Module):
                       action_mask: torch.Tensor | None) -> tuple[torch.Tensor, dict[str, float]]:
         """L1 + beta * KL with z drawn from the posterior (reparameterised)."""
         w, img = self._observation(images, wrench)
+        target = self._standardise(target)
         mu, logvar = self.posterior(w, img, target, action_mask)
         z = mu + torch.exp(0.5 * logvar) * torch.randn_like(mu)
-        pred = self._decode(z, w, img)  # (B, h, 6)
-        l1_dim = masked_per_dim((pred - target).abs(), action_mask)  # (6,)
+        pred = self._decode(z, w, img)  # (B, h, 6), standardised
+        l1_dim = masked_per_dim((pred - target).abs(), action_mask)  # (6,), in standardised actions
         kl = (-0.5 * (1 + logvar - mu.pow(2) - logvar.exp())).sum(-1).mean()
         loss = l1_dim.mean() + self.config.act.kl_weight * kl
         metrics = per_dim_metrics(l1_dim, "l1") | {"kl": float(kl.detach()), "loss": float(loss.detach())}
