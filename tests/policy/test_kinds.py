@@ -179,3 +179,21 @@ def test_training_fits_acts_action_statistics_on_the_training_split(tmp_path):
     loaded = BCPolicy.load(tmp_path / "run" / "best")
     actions = torch.from_numpy(DemoDataset(store, "train").actions())
     assert torch.allclose(loaded.network.action_mean, actions.mean(0), atol=1e-6)
+
+
+def test_acts_kl_trains_the_cvae_encoder_and_never_the_shared_backbones():
+    """Undetached, the KL pressure flattened the observation tokens until ACT predicted the mean
+    chunk: the backbones' gradients must not depend on beta."""
+    config = get_preset("tiny", kind="act")
+    batch = _batch(config)
+    grads = []
+    for beta in (0.0, 1000.0):
+        cfg = dataclasses.replace(config, act=dataclasses.replace(config.act, kl_weight=beta, dropout=0.0))
+        torch.manual_seed(0)
+        policy = BCPolicy(cfg, STATS)
+        torch.manual_seed(1)  # the same z draw for both
+        policy(batch)[0].backward()
+        grads.append({n: p.grad.clone() for n, p in policy.network.named_parameters()
+                      if n.startswith(("vision", "sensor")) and p.grad is not None})
+    assert grads[0] and grads[0].keys() == grads[1].keys()
+    assert all(torch.allclose(grads[0][n], grads[1][n], atol=1e-6) for n in grads[0])

@@ -24,8 +24,7 @@
 - **Standardised actions**, as ACT (its dataset's norm_stats) and LeRobot (MEAN_STD): the CVAE
   encoder reads and the decoder predicts (a - mean) / std per axis, with the training split's
   statistics (:meth:`ACTNetwork.fit_action_stats`, saved as buffers with the weights); the chunk
-  it returns is in the action units. Without it, beta = 10 on our unstandardised actions (std
-  0.12-0.16) collapsed the model to the mean chunk.
+  it returns is in the action units (our actions have std 0.12-0.16 per force axis).
 
 Sizes (``cpu`` preset, the kind's default; presets.py) against ACT's (its paper and code):
 
@@ -52,7 +51,10 @@ wrench history instead of four RGB cameras and joint positions; positions are ad
 input tokens (DETR and ACT add them in every attention layer); the image features are the
 project's backbones, not an ImageNet ResNet18 (pretrained weights are never downloaded); Adam at a
 higher lr because the study trains 10 epochs, not thousands; no separate backbone lr; the CVAE's
-observation input is the wrench and image tokens (ACT gives it the joint positions only).
+observation input is the wrench and image tokens (ACT gives it the joint positions only), detached:
+the KL trains the CVAE encoder, never the shared backbones (undetached, it flattened the image and
+wrench tokens until the decoder predicted the mean chunk whatever the observation: val MSE 0.0135
+against the mean chunk's 0.0132, 0/30 on the car door, docs/results/policies).
 """
 
 from __future__ import annotations
@@ -181,10 +183,8 @@ class ACTNetwork(nn.Module):
         self.latent_out = nn.Linear(d, 2 * a.latent_dim)
         # ACT's beta is set for actions standardised to mean 0, std 1 (its dataset's norm_stats, and
         # LeRobot's MEAN_STD for ACT); ours are in the action units (std 0.12-0.16 per force axis
-        # on the car door), where beta = 10 outweighs the L1 ~7x more and the posterior and the
-        # decoder collapse to the mean chunk (val MSE at z = 0 no better than the mean's, 0% success:
-        # docs/results/policies). The CVAE therefore works in standardised actions; the training
-        # set's statistics (fit_action_stats) are saved with the weights.
+        # on the car door). The CVAE works in standardised actions, with the training split's
+        # statistics (fit_action_stats) saved with the weights.
         self.register_buffer("action_mean", torch.zeros(ACTION_DIM))
         self.register_buffer("action_std", torch.ones(ACTION_DIM))
 
@@ -253,7 +253,11 @@ class ACTNetwork(nn.Module):
         """L1 + beta * KL with z drawn from the posterior (reparameterised)."""
         w, img = self._observation(images, wrench)
         target = self._standardise(target)
-        mu, logvar = self.posterior(w, img, target, action_mask)
+        # the CVAE encoder reads the observation tokens but sends no gradient into them: ACT's encoder
+        # sees only the joint positions, through its own projection, so its KL never reaches the
+        # image backbone. Ours shares the tokens, and undetached the KL pressure flattened them
+        # until the decoder predicted the mean chunk whatever the observation (docs/results/policies)
+        mu, logvar = self.posterior(w.detach(), img.detach(), target, action_mask)
         z = mu + torch.exp(0.5 * logvar) * torch.randn_like(mu)
         pred = self._decode(z, w, img)  # (B, h, 6), standardised
         l1_dim = masked_per_dim((pred - target).abs(), action_mask)  # (6,), in standardised actions
