@@ -61,6 +61,10 @@ def test_both_stages_run_and_the_report_has_the_columns(tmp_path, fake_backend):
     rows = list(csv.DictReader(open(written["dir"] / "policies.csv")))
     assert {r["m"] for r in rows} == {"10", "25", "50", "108"}
     assert (written["dir"] / "policies.png").stat().st_size > 1000
+    # the MSE-vs-success claim is the paper network's: ACT and Diffusion cells stay out of it
+    mse = write_report(tmp_path, names=["mse-vs-success"])["dir"] / "mse-vs-success.csv"
+    configs = [r["config"] for r in csv.DictReader(open(mse))]
+    assert configs and not any(c.startswith(("act", "diffusion")) for c in configs)
 
 
 def test_the_execution_study_evaluates_each_seed_model_in_every_mode(tmp_path, fake_backend):

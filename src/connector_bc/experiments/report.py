@@ -570,7 +570,9 @@ def _dataset_label(data: Mapping[str, Any]) -> str:
 def report_mse_vs_success(manifest, results, paper, out: Path) -> StudyReport:
     groups: dict[str, list[dict]] = {}
     for r in results.values():
-        if r["kind"] == "bc":
+        # the paper's claim is about its network: ACT's and Diffusion Policy's cells (policies study)
+        # report another quantity as val MSE (the z = 0 chunk's, a sampled chunk's), so they stay out
+        if r["kind"] == "bc" and r["config"].get("policy", "bc") == "bc":
             group = {k: v for k, v in r["config"].items() if k != "seed"}
             group["data"] = {**group["data"], "realism": _profile_values(group["data"])}
             groups.setdefault(stable_hash(group), []).append(r)
