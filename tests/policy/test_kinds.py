@@ -197,3 +197,24 @@ def test_acts_kl_trains_the_cvae_encoder_and_never_the_shared_backbones():
                       if n.startswith(("vision", "sensor")) and p.grad is not None})
     assert grads[0] and grads[0].keys() == grads[1].keys()
     assert all(torch.allclose(grads[0][n], grads[1][n], atol=1e-6) for n in grads[0])
+
+
+def test_diffusion_denoises_min_max_normalised_actions_and_returns_action_units(tmp_path):
+    config = get_preset("tiny", kind="diffusion")
+    policy = BCPolicy(config, STATS)
+    net = policy.network
+    actions = torch.rand(400, 6) * torch.tensor([0.9, 0.6, 0.8, 0.0, 0.0, 0.4]) - 0.3
+    net.fit_action_stats(actions)
+    low, high = actions.min(0).values, actions.max(0).values
+    for axis in (0, 1, 2, 5):
+        assert torch.allclose(net._normalise(low)[axis], torch.tensor(-1.0)) and torch.allclose(net._normalise(high)[axis], torch.tensor(1.0))
+    assert torch.equal(net.action_half_range[[3, 4]], torch.ones(2))  # an axis that never moves stays
+    net.eval()
+    images, wrench = policy._inputs(_batch(config))
+    with torch.no_grad():
+        chunk = net(images, wrench)
+    inside = (chunk >= net.action_center - net.action_half_range - 1e-5) & (chunk <= net.action_center + net.action_half_range + 1e-5)
+    assert inside.all()  # DDIM clips to [-1, 1] in the normalised space: the training range in action units
+    policy.save(tmp_path / "ckpt")
+    loaded = BCPolicy.load(tmp_path / "ckpt").network
+    assert torch.equal(loaded.action_center, net.action_center) and torch.equal(loaded.action_half_range, net.action_half_range)

@@ -18,7 +18,11 @@ FiLM-conditioned on the observation features and the diffusion step.
   draws t ~ U{0..T-1} and noises the chunk with ``DDPMScheduler.add_noise``; the loss is the MSE of
   the predicted noise (``prediction_type = "epsilon"``), masked past an episode's end like the
   paper's. Inference runs ``DDIMScheduler`` (the same betas) for ``inference_steps`` steps from
-  Gaussian noise, with clipping to [-1, 1] (the action range).
+  Gaussian noise, with clipping to [-1, 1].
+- **Min-max normalised actions**, as DP (its LinearNormalizer) and LeRobot (MIN_MAX): the U-Net
+  denoises each axis mapped from the training split's [min, max] to [-1, 1]
+  (:meth:`DiffusionNetwork.fit_action_stats`, saved as buffers with the weights); the chunk it
+  returns is in the action units. Our actions span about +-0.48 of their +-1 range.
 - **Randomness at inference**: the initial noise comes from the network's own generator, seeded
   with ``inference_seed`` at every episode start (``reset_sampling``), so a rollout is a function
   of its observations and evaluation with N workers equals 1 worker. The validation MSE (checkpoint
@@ -249,12 +253,33 @@ class DiffusionNetwork(nn.Module):
         self.unet = ConditionalUnet1D(ACTION_DIM, self.feature_dim, c)
         self.train_scheduler, self.inference_scheduler = _schedulers(c)
         self._generator: torch.Generator | None = None
+        # DP min-max normalises each action axis to [-1, 1] (its LinearNormalizer; LeRobot's MIN_MAX),
+        # the range its clipping and noise schedule assume; ours span about +-0.48 of the +-1 action
+        # range. The training split's range (fit_action_stats) is saved with the weights.
+        self.register_buffer("action_center", torch.zeros(ACTION_DIM))
+        self.register_buffer("action_half_range", torch.ones(ACTION_DIM))
+
+    def fit_action_stats(self, actions: torch.Tensor, floor: float = 1e-3) -> None:
+        """Set the min-max normalisation from the training split's actions (N, 6); an axis that
+        never moves (range below ``floor``, e.g. Tx, Ty) stays as it is."""
+        actions = torch.as_tensor(actions, dtype=torch.float32).reshape(-1, ACTION_DIM)
+        low, high = actions.min(0).values, actions.max(0).values
+        fixed = (high - low) / 2 < floor
+        self.action_center.copy_(torch.where(fixed, torch.zeros_like(low), (high + low) / 2))
+        self.action_half_range.copy_(torch.where(fixed, torch.ones_like(low), (high - low) / 2))
+
+    def _normalise(self, actions: torch.Tensor) -> torch.Tensor:
+        return (actions - self.action_center) / self.action_half_range
+
+    def _denormalise(self, chunk: torch.Tensor) -> torch.Tensor:
+        return chunk * self.action_half_range + self.action_center
 
     def observation_features(self, images: torch.Tensor, wrench: torch.Tensor) -> torch.Tensor:
         return torch.cat([self.vision(images), self.sensor(wrench)], dim=1)  # (B, F)
 
     def sample(self, cond: torch.Tensor, generator: torch.Generator | None, steps: int | None = None) -> torch.Tensor:
-        """DDIM from Gaussian noise: the chunk (B, h, 6) for the features ``cond`` (B, F)."""
+        """DDIM from Gaussian noise: the chunk (B, h, 6) for the features ``cond`` (B, F), in the
+        action units."""
         sched = self.inference_scheduler
         sched.set_timesteps(steps or self.config.diffusion.inference_steps, device=cond.device)
         shape = (cond.shape[0], self.config.horizon, ACTION_DIM)
@@ -262,7 +287,7 @@ class DiffusionNetwork(nn.Module):
         for t in sched.timesteps:
             model_out = self.unet(x, t.expand(cond.shape[0]).to(cond.device), cond)
             x = sched.step(model_out, t, x).prev_sample  # eta = 0: deterministic given x_T
-        return x
+        return self._denormalise(x)
 
     def _inference_generator(self, device: torch.device) -> torch.Generator:
         if self._generator is None or self._generator.device != device:
@@ -284,6 +309,7 @@ class DiffusionNetwork(nn.Module):
                       action_mask: torch.Tensor | None) -> tuple[torch.Tensor, dict[str, float]]:
         """Denoising loss: MSE of the predicted noise (or chunk) at a random DDPM step."""
         cond = self.observation_features(images, wrench)
+        target = self._normalise(target)
         noise = torch.randn_like(target)
         t = torch.randint(0, self.config.diffusion.train_timesteps, (target.shape[0],), device=target.device)
         noisy = self.train_scheduler.add_noise(target, noise, t)  # (B, h, 6)

@@ -217,7 +217,7 @@ def train_run(cfg: TrainConfig, seed: int, out: Path) -> dict[str, Any]:
     torch.manual_seed(seed)
     np.random.seed(seed)
     policy = BCPolicy(config, train_set.stats).to(device)
-    if hasattr(policy.network, "fit_action_stats"):  # act: standardised actions (policy/act.py)
+    if hasattr(policy.network, "fit_action_stats"):  # act, diffusion: their papers' action normalisation
         policy.network.fit_action_stats(torch.from_numpy(train_set.actions()))
     if base is not None:
         policy.network.load_state_dict(base.network.state_dict())  # its own action statistics with it
