@@ -1,6 +1,7 @@
 """The policies study (issue 18): its cells, their keys, both stages and the report, without training."""
 
 import csv
+import json
 import dataclasses
 
 import pytest
@@ -103,3 +104,18 @@ def test_the_execution_study_evaluates_each_seed_model_in_every_mode(tmp_path, f
     assert "| Connector | Policy (execution) | m | μ_SR |" in md and "hardware" in md
     rows = list(csv.DictReader(open(written["dir"] / "execution.csv")))
     assert [r["policy"] for r in rows if r["connector"] == "D"] == list(EXECUTION_MODES)
+
+
+def test_a_study_stopped_in_its_first_cell_still_has_its_manifest(tmp_path, fake_backend):
+    """The manifest is written when a round starts, so `study report` can draw the cells copied or
+    reused so far even if the first new cell is stopped."""
+    backend = fake_backend()
+
+    def stopped(cells, ctx, on_done):
+        raise KeyboardInterrupt
+
+    backend.run = stopped
+    with pytest.raises(KeyboardInterrupt):
+        run_studies("policies", CPU, Paths(tmp_path), backend, command="connector-bc study policies")
+    manifest = json.loads((tmp_path / "studies" / "policies.json").read_text())
+    assert manifest["command"] == "connector-bc study policies" and len(manifest["entries"]) == 24

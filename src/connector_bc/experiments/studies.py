@@ -681,6 +681,8 @@ def run_studies(names: Sequence[str] | str, scale: Scale, paths: Paths, backend:
                      f"finished cells ran ({how})")
         elif missing:
             finished = 0
+            for state in states:  # a report can be drawn from the start, with the cells reused so far
+                write_manifest(paths, state, scale, command, results, backend.describe())
 
             def on_done(cell: Cell, result: dict[str, Any] | None, error: BaseException | None) -> None:
                 nonlocal ran, finished
