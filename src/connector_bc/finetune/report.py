@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from connector_bc.improve.report import wilson
+from connector_bc.improve.report import wilson, write_files
 
 STORED = "dataset test poses"
 
@@ -246,9 +246,6 @@ def plot(report: dict[str, Any], residuals: list[dict[str, Any]], path: Path) ->
 
 def write_report(cfg: FinetuneReportConfig) -> dict[str, Any]:
     report = build_report(cfg)
-    out = Path(cfg.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "finetune_report.json").write_text(json.dumps(report, indent=2))
-    (out / "finetune_report.md").write_text(markdown(report))
-    plot(report, [load_residual(p) for p in cfg.residuals], out / "finetune_report.png")
+    residuals = [load_residual(p) for p in cfg.residuals]
+    write_files(cfg.out, "finetune_report", report, markdown(report), lambda path: plot(report, residuals, path))
     return report

@@ -189,13 +189,18 @@ def plot(report: dict[str, Any], path: Path) -> None:
     plt.close(fig)
 
 
+def write_files(out: Path, stem: str, report: dict[str, Any], text: str, draw) -> None:
+    """``stem``.json (the numbers), .md (``text``) and .png (``draw(path)``) of one report in ``out``."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / f"{stem}.json").write_text(json.dumps(report, indent=2))
+    (out / f"{stem}.md").write_text(text)
+    draw(out / f"{stem}.png")
+
+
 def write_report(cfg: ImproveReportConfig) -> dict[str, Any]:
     report = build_report(cfg)
-    out = Path(cfg.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "improve_report.json").write_text(json.dumps(report, indent=2))
-    (out / "improve_report.md").write_text(markdown(report))
-    plot(report, out / "improve_report.png")
+    write_files(cfg.out, "improve_report", report, markdown(report), lambda path: plot(report, path))
     return report
 
 
