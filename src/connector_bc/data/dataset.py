@@ -172,20 +172,18 @@ class DemoDataset(torch.utils.data.Dataset):
         train = self.episodes if self.split == "train" else self._select("train")
         if len(train) == 0:
             raise ValueError(f"{self.store.path}: no training episodes to compute normalisation statistics from")
-        slices = [self.store.episode_slice(int(e)) for e in train]
-        data = self._arrays
+        return compute_stats(self._per_episode("wrench", train), self._per_episode("image", train), self.config.std_floor)
 
-        def take(name: str):
-            for sl in slices:
-                yield data.window(name, np.arange(sl.start, sl.stop))
-
-        return compute_stats(take("wrench"), take("image"), self.config.std_floor)
+    def _per_episode(self, name: str, episodes: np.ndarray):
+        """``name``'s steps of each episode in ``episodes``, one array per episode."""
+        for e in episodes:
+            sl = self.store.episode_slice(int(e))
+            yield self._arrays.window(name, np.arange(sl.start, sl.stop))
 
     def actions(self) -> np.ndarray:
         """(N, 6) float32: every step's action in this split's episodes (what a policy that
         standardises its targets fits its statistics on)."""
-        slices = [self.store.episode_slice(int(e)) for e in self.episodes]
-        return np.concatenate([self._arrays.window("action", np.arange(sl.start, sl.stop)) for sl in slices]).astype(np.float32)
+        return np.concatenate(list(self._per_episode("action", self.episodes))).astype(np.float32)
 
     def _build_index(self) -> np.ndarray:
         rows = []

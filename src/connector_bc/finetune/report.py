@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from connector_bc.finetune.train import read_episodes, windowed_success
 from connector_bc.improve.report import wilson, write_files
 
 STORED = "dataset test poses"
@@ -92,19 +93,10 @@ def load_residual(folder: Path) -> dict[str, Any]:
     files = _train_files(Path(folder))
     summary = _read(files / "summary.json", f"--residuals {folder} is not a finished finetune-rl residual")
     settings = _read(files / "finetune_config.json", f"--residuals {folder} has no settings")
-    lines = (files / "episodes.jsonl").read_text().splitlines() if (files / "episodes.jsonl").is_file() else []
-    episodes = [json.loads(line) for line in lines]
+    episodes = read_episodes(files)
     return {"folder": str(folder), "connector": settings["twin"]["connector"], "seed": int(settings["finetune"]["seed"]),
             "env_steps": summary["env_steps"], "seconds": summary["seconds"],
             "steps": [e["env_steps"] for e in episodes], "success": [bool(e["success"]) for e in episodes]}
-
-
-def rolling(residual: dict[str, Any], window: int) -> tuple[np.ndarray, np.ndarray]:
-    steps, success = np.array(residual["steps"]), np.array(residual["success"], dtype=float)
-    w = min(window, len(success))
-    if w == 0:
-        return np.array([]), np.array([])
-    return steps[w - 1:], np.convolve(success, np.ones(w) / w, mode="valid")
 
 
 def extrapolate(residuals: list[dict[str, Any]], aim: float) -> dict[str, Any]:
@@ -112,9 +104,8 @@ def extrapolate(residuals: list[dict[str, Any]], aim: float) -> dict[str, Any]:
     shortest run, all seeds pooled; it counts as rising only where its slope passes twice its
     standard error (the outcomes are independent Bernoulli draws; the windowed curve's points are not)."""
     end = min(r["env_steps"] for r in residuals)
-    x = np.array([s for r in residuals for s in r["steps"] if end / 2 <= s <= end], dtype=float)
-    y = np.array([ok for r in residuals for s, ok in zip(r["steps"], r["success"], strict=True) if end / 2 <= s <= end],
-                 dtype=float)
+    last_half = [(s, ok) for r in residuals for s, ok in zip(r["steps"], r["success"], strict=True) if end / 2 <= s <= end]
+    x, y = (np.array(v, dtype=float) for v in zip(*last_half)) if last_half else (np.array([]), np.array([]))
     none = {"slope_per_100k": None, "slope_se_per_100k": None, "rises": False, "steps_to_aim": None, "hours_to_aim": None}
     if len(x) < 3 or np.ptp(x) == 0:
         return none
@@ -132,9 +123,10 @@ def extrapolate(residuals: list[dict[str, Any]], aim: float) -> dict[str, Any]:
     return out
 
 
-def build_report(cfg: FinetuneReportConfig) -> dict[str, Any]:
+def build_report(cfg: FinetuneReportConfig, residuals: list[dict[str, Any]] | None = None) -> dict[str, Any]:
+    """``residuals``: ``cfg.residuals`` already loaded (load_residual), or None to load them here."""
     groups = group_evals(cfg.evals)
-    residuals = [load_residual(p) for p in cfg.residuals]
+    residuals = [load_residual(p) for p in cfg.residuals] if residuals is None else residuals
     connectors = sorted({k[0] for k in groups} | {r["connector"] for r in residuals})
     report: dict[str, Any] = {"aim": cfg.aim, "window": cfg.window, "connectors": {}}
     for c in connectors:
@@ -220,7 +212,7 @@ def plot(report: dict[str, Any], residuals: list[dict[str, Any]], path: Path) ->
         grid = np.linspace(0, end, 100)
         curves = []
         for r in mine:
-            x, y = rolling(r, report["window"])
+            x, y = windowed_success(r["steps"], r["success"], report["window"])
             if len(x):
                 ax.plot(x / 1e3, 100 * y, lw=0.8, alpha=0.5, label=f"seed {r['seed']}")
                 curves.append(np.interp(grid, x, y, left=np.nan))
@@ -245,7 +237,7 @@ def plot(report: dict[str, Any], residuals: list[dict[str, Any]], path: Path) ->
 
 
 def write_report(cfg: FinetuneReportConfig) -> dict[str, Any]:
-    report = build_report(cfg)
-    residuals = [load_residual(p) for p in cfg.residuals]
+    residuals = [load_residual(p) for p in cfg.residuals]  # once, for the table and the figure
+    report = build_report(cfg, residuals)
     write_files(cfg.out, "finetune_report", report, markdown(report), lambda path: plot(report, residuals, path))
     return report

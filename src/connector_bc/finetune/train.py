@@ -288,10 +288,25 @@ def _check_settings(path: Path, saved: dict[str, Any], now: dict[str, Any]) -> N
                                      "pass another --out (or delete it) to start a new residual")
 
 
+def read_episodes(train_dir: Path) -> list[dict[str, Any]]:
+    """The finished training episodes in ``train_dir``'s episodes.jsonl (none where it is absent)."""
+    path = Path(train_dir) / EPISODES_FILE
+    return [json.loads(line) for line in path.read_text().splitlines()] if path.is_file() else []
+
+
+def windowed_success(steps, success, window: int) -> tuple[np.ndarray, np.ndarray]:
+    """(the env steps where each window of ``window`` episodes ends, the success rate over it);
+    fewer episodes than ``window``: one window over all of them."""
+    steps, success = np.asarray(steps), np.asarray(success, dtype=float)
+    w = min(window, len(success))
+    if w == 0:
+        return np.array([]), np.array([])
+    return steps[w - 1:], np.convolve(success, np.ones(w) / w, mode="valid")
+
+
 def write_curve(train_dir: Path, window: int = 50) -> Path | None:
     """Training success (mean over ``window`` episodes) against env steps, from episodes.jsonl."""
-    path = train_dir / EPISODES_FILE
-    lines = [json.loads(line) for line in path.read_text().splitlines()] if path.is_file() else []
+    lines = read_episodes(train_dir)
     if not lines:
         return None
     import matplotlib
@@ -299,12 +314,10 @@ def write_curve(train_dir: Path, window: int = 50) -> Path | None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    steps = np.array([e["env_steps"] for e in lines])
-    success = np.array([e["success"] for e in lines], dtype=float)
+    x, rate = windowed_success([e["env_steps"] for e in lines], [e["success"] for e in lines], window)
     w = min(window, len(lines))
-    rate = np.convolve(success, np.ones(w) / w, mode="valid")
     fig, ax = plt.subplots(figsize=(5, 3.2))
-    ax.plot(steps[w - 1:], 100 * rate)
+    ax.plot(x, 100 * rate)
     ax.set_xlabel("env steps")
     ax.set_ylabel(f"training success % (last {w} episodes)")
     ax.set_ylim(-2, 102)
