@@ -68,6 +68,28 @@ def test_both_stages_run_and_the_report_has_the_columns(tmp_path, fake_backend):
     assert configs and not any(c.startswith(("act", "diffusion")) for c in configs)
 
 
+def test_when_the_best_two_are_one_network_the_best_other_policy_gets_a_curve_too(tmp_path, fake_backend):
+    from connector_bc.experiments.studies import demos_curve_rows
+
+    assert demos_curve_rows(["ACT (ensemble)", "Diffusion (n:8)", "paper FF/FF (first)"]) == [
+        "ACT (ensemble)", "Diffusion (n:8)"]
+    assert demos_curve_rows(["paper FF/FF (ensemble)", "paper FF/FF (first)", "Diffusion (n:8)", "ACT (ensemble)"]
+                            ) == ["paper FF/FF (ensemble)", "paper FF/FF (first)", "Diffusion (n:8)"]
+
+    def score(cell):  # the paper's network ranks first and second, Diffusion third
+        sr = {"bc": 0.7, "act": 0.4, "diffusion": 0.6}[cell.policy] + (0.05 if cell.execution is None else 0.0)
+        return (sr if cell.max_demos is None else 0.2 + cell.max_demos / 300), 0.03
+
+    summary = run_studies("policies", CPU, Paths(tmp_path), fake_backend(score), command="connector-bc study policies")
+    # three curves of 2 connectors x 3 new m x 3 seeds; the two paper rows' new cells are 36 evaluations
+    assert not summary["failed"] and summary["ran"] == 24 + 3 * 2 * 3 * 3
+    manifest = json.loads((tmp_path / "studies" / "policies.json").read_text())
+    assert manifest["derived"]["best_two"] == ["paper FF/FF (first)", "paper FF/FF (ensemble)"]
+    assert manifest["derived"]["curve_rows"][2] == "Diffusion (n:8)"
+    md = (write_report(tmp_path, names=["policies"])["dir"] / "policies.md").read_text()
+    assert "so the best row of another policy also has a demos curve: Diffusion (n:8)." in md
+
+
 def test_the_execution_study_evaluates_each_seed_model_in_every_mode(tmp_path, fake_backend):
     from connector_bc.experiments.studies import EXECUTION_MODES, TimedCell, _cell_family, estimate_seconds, estimated_cost
 

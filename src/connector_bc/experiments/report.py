@@ -680,7 +680,8 @@ def report_policies(manifest, results, paper, out: Path) -> StudyReport:
     """Issue 18: the paper's network against ACT and Diffusion Policy, one row per (connector,
     policy, m), and the demos curves of the best two."""
     table, figure = _policy_rows(manifest, results, out, "policies")
-    best = manifest.get("derived", {}).get("best_two")
+    derived = manifest.get("derived", {})
+    best, curves = derived.get("best_two"), derived.get("curve_rows")
     notes = [_realism_note(manifest), EXECUTION_NOTE,
              "t_bc / t_demo: mean steps of successful trials over the mean steps of the training demonstrations.",
              "Inference: batch-1 select_action of the controller as executed (history, normalisation, network, "
@@ -690,6 +691,9 @@ def report_policies(manifest, results, paper, out: Path) -> StudyReport:
              "Training time per epoch: the mean over epochs and seeds, on the cell's worker."]
     notes.append(f"Demos curve for the best two rows at m = 108: {', '.join(best)}." if best else
                  "Demos curve: planned once every 108-demo row is done (the best two by μ_SR over both connectors).")
+    if curves and best and len(curves) > len(best):
+        notes.append(f"The best two are one network's execution modes, which share its trainings, so the best row "
+                     f"of another policy also has a demos curve: {', '.join(curves[len(best):])}.")
     return StudyReport("policies", manifest["title"], manifest, table, figure, notes, [])
 
 

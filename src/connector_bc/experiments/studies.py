@@ -15,7 +15,7 @@ writes a manifest per study (``OUT/studies/<name>.json``) that the report reads.
 | demos            | Fig. 4    | m in {10,25,50,75,100,200,300} x 3 = 21 on one 300-demo set, + stride    |
 | connectors       | Table IV  | (A-D + car door) x 3 = 15; A-D in the positioning setup; 300 demos (cpu: 108) |
 | mse-vs-success   | §V        | none: a scatter over every cell run so far                               |
-| policies         | issue 18  | 4 policies x 2 connectors x 3 = 24, then m in {10,25,50} for the best two: 36 |
+| policies         | issue 18  | 4 policies x 2 connectors x 3 = 24, then m in {10,25,50} for the best two: 36 (54 with a third; :func:`demos_curve_rows`) |
 | execution        | issue 18  | 4 modes x 2 connectors x 3 = 24 evaluations of 6 trainings (Table IV's)  |
 | paper            | all       | the union                                                                |
 """
@@ -354,32 +354,55 @@ def _policies(scale: Scale, state: Mapping[str, Any]) -> list[Entry]:
     return entries
 
 
-def best_policy_rows(entries: Sequence[Entry], results: Mapping[str, Any], seeds: Sequence[int],
-                     count: int = 2) -> list[str] | None:
-    """The ``count`` rows with the highest mu_SR averaged over both connectors (ties: table order);
-    None until every cell of stage 1 is done."""
+def ranked_policy_rows(entries: Sequence[Entry], results: Mapping[str, Any], seeds: Sequence[int]) -> list[str] | None:
+    """Every row of :data:`POLICY_ROWS`, highest mu_SR averaged over both connectors first (ties:
+    table order); None until every cell of stage 1 is done."""
     groups = group_results([e.to_dict() for e in entries], results, ("row", "connector"))
     if not groups or any(len(v) < len(seeds) for v in groups.values()):
         return None
     order = [r for r, _, _ in POLICY_ROWS]
     score = {row: float(np.mean([summarize(v)["mu_sr"] for (r, _), v in groups.items() if r == row]))
              for row in order}
-    return sorted(order, key=lambda r: (-score[r], order.index(r)))[:count]
+    return sorted(order, key=lambda r: (-score[r], order.index(r)))
+
+
+def best_policy_rows(entries: Sequence[Entry], results: Mapping[str, Any], seeds: Sequence[int],
+                     count: int = 2) -> list[str] | None:
+    """The ``count`` rows with the highest mu_SR averaged over both connectors; None until every
+    cell of stage 1 is done."""
+    ranked = ranked_policy_rows(entries, results, seeds)
+    return None if ranked is None else ranked[:count]
+
+
+def demos_curve_rows(ranked: Sequence[str]) -> list[str]:
+    """The best two rows, and where both are one policy kind, the best row of another kind too.
+
+    Two execution modes of one network share its trainings (``BCCell.run_key``), so alone they
+    would draw one network's data efficiency twice, while the study asks how networks compare.
+    (This third curve was added after the first run of stage 1 ranked the paper's network first
+    and second; the best two are drawn as the rule first said.)"""
+    kind = {r: k for r, k, _ in POLICY_ROWS}
+    rows = list(ranked[:2])
+    if len({kind[r] for r in rows}) == 1:
+        rows += [r for r in ranked[2:] if kind[r] != kind[rows[0]]][:1]
+    return rows
 
 
 def _policies_demos(scale: Scale, state: Mapping[str, Any]) -> list[Entry]:
-    """Stage 2: the demos curve (m = 10, 25, 50, 108, subsets of the same sets) of the best two rows."""
-    best = best_policy_rows(state["entries"][0], state["results"], scale.seeds)
-    if best is None:
+    """Stage 2: the demos curves (m = 10, 25, 50, 108, subsets of the same sets) of
+    :func:`demos_curve_rows`."""
+    ranked = ranked_policy_rows(state["entries"][0], state["results"], scale.seeds)
+    if ranked is None:
         raise StageBlocked("stage 1 of the policies study is incomplete, so the best two rows are not known yet")
-    state["derived"]["best_two"] = best
+    state["derived"]["best_two"] = ranked[:2]
+    state["derived"]["curve_rows"] = curve_rows = demos_curve_rows(ranked)
     scale = policies_scale(scale)
     rows = {r: (kind, execute) for r, kind, execute in POLICY_ROWS}
     entries = []
     for connector, data in policy_datasets(scale):
         n = grid_size(data.grid)
         counts = sorted({m for m in POLICY_DEMOS if m < n} | {n})
-        for row in best:
+        for row in curve_rows:
             kind, execute = rows[row]
             entries += [Entry(policy_cell(scale, data, seed, kind, execute, max_demos=m),
                               {"row": row, "connector": connector, "x": m, "curve": "demos"})
