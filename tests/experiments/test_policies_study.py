@@ -61,6 +61,8 @@ def test_both_stages_run_and_the_report_has_the_columns(tmp_path, fake_backend):
     assert "hardware" in md
     rows = list(csv.DictReader(open(written["dir"] / "policies.csv")))
     assert {r["m"] for r in rows} == {"10", "25", "50", "108"}
+    # an m = 108 cell is in stage 1 and in its curve, and counts once
+    assert {r["seeds"] for r in rows} == {"3/3"}
     assert (written["dir"] / "policies.png").stat().st_size > 1000
     # the MSE-vs-success claim is the paper network's: ACT and Diffusion cells stay out of it
     mse = write_report(tmp_path, names=["mse-vs-success"])["dir"] / "mse-vs-success.csv"

@@ -169,12 +169,16 @@ def summarize(results: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
 
 def group_results(entries: Iterable[Mapping[str, Any]], results: Mapping[str, Any], by: Sequence[str]
                   ) -> dict[tuple, list[dict[str, Any]]]:
-    """Results of manifest entries grouped by the role fields ``by`` (missing cells left out)."""
+    """Results of manifest entries grouped by the role fields ``by`` (missing cells left out). A
+    cell that two stages list (the policies study's m = 108 cells are its table's and its curves')
+    counts once in a group."""
     groups: dict[tuple, list[dict[str, Any]]] = {}
+    seen: set[tuple] = set()
     for entry in entries:
         key = tuple(entry["role"].get(f) for f in by)
         groups.setdefault(key, [])
-        if (r := results.get(entry["key"])) is not None:
+        if (key, entry["key"]) not in seen and (r := results.get(entry["key"])) is not None:
+            seen.add((key, entry["key"]))
             groups[key].append(r)
     return groups
 
