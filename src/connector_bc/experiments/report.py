@@ -146,15 +146,18 @@ def _expected_seeds(manifest: Mapping[str, Any]) -> int:
 # --- figures ----------------------------------------------------------------------------------------
 
 
-def _figure(path_stem: Path, draw: Callable[[Any], None], size: tuple[float, float]) -> Path:
+def _figure(path_stem: Path, draw: Callable[[Any], None], size: tuple[float, float], panels: int = 0) -> Path:
+    """``draw(ax)``; with ``panels`` > 0, ``draw(axes)`` on that many side-by-side panels sharing y."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=size)
-    draw(ax)
-    ax.grid(True, color=(176 / 255,) * 3, linewidth=0.5)
+    fig, ax = plt.subplots(1, max(panels, 1), figsize=size, sharey=True, squeeze=False)
+    axes = list(ax[0])
+    draw(axes if panels else axes[0])
+    for a in axes:
+        a.grid(True, color=(176 / 255,) * 3, linewidth=0.5)
     fig.tight_layout()
     png = path_stem.with_suffix(".png")
     fig.savefig(png, dpi=150)
@@ -752,20 +755,26 @@ def _policy_rows(manifest, results, out: Path, name: str) -> tuple[Table, Path |
             curves.setdefault((connector, row), []).append((x, summarize(rs)))
     figure = None
     if curves:
-        def draw(ax) -> None:
-            styles = ["-", "--", ":", "-."]
-            colors = {c: col for c, col in zip(connectors, (BLUE, GREEN, "tab:orange", "tab:red"))}
-            for i, ((connector, row), pts) in enumerate(sorted(curves.items())):
-                pts.sort()
-                ax.errorbar([m for m, _ in pts], [s["mu_sr"] for _, s in pts], yerr=[s["sigma_sr"] for _, s in pts],
-                            color=colors.get(connector, "gray"), linestyle=styles[order.index(row) % 4], marker="o",
-                            markersize=4, capsize=2, label=f"{row}, {connector}")
-            ax.set_ylim(0, 105)
-            ax.set_xlabel("Number of demonstrations $m$")
-            ax.set_ylabel(r"$\mu_{\mathrm{SR}}$ (%)")
-            ax.legend(fontsize=7, framealpha=0.8)
+        curve_connectors = [c for c in connectors if any(cc == c for cc, _ in curves)]
 
-        figure = _figure(out / name, draw, (6.4, 3.6))
+        def draw(axes) -> None:  # one panel per connector, one colour per policy row
+            colors = dict(zip(order, (BLUE, GREEN, "tab:orange", "tab:red")))
+            styles = dict(zip(order, ("-", "--", "-.", ":")))
+            for ax, connector in zip(axes, curve_connectors):
+                for (cc, row), pts in sorted(curves.items(), key=lambda kv: order.index(kv[0][1])):
+                    if cc != connector:
+                        continue
+                    pts.sort()
+                    ax.errorbar([m for m, _ in pts], [s["mu_sr"] for _, s in pts],
+                                yerr=[s["sigma_sr"] for _, s in pts], color=colors.get(row, "gray"),
+                                linestyle=styles.get(row, "-"), marker="o", markersize=4, capsize=2, label=row)
+                ax.set_title(connector, fontsize=9)
+                ax.set_ylim(0, 105)
+                ax.set_xlabel("Number of demonstrations $m$")
+            axes[0].set_ylabel(r"$\mu_{\mathrm{SR}}$ (%, mean $\pm$ σ over seeds)")
+            axes[0].legend(fontsize=7, framealpha=0.8, loc="upper left")
+
+        figure = _figure(out / name, draw, (4.0 * len(curve_connectors), 3.6), panels=len(curve_connectors))
     return table, figure
 
 
