@@ -37,7 +37,9 @@ def test_the_label_is_the_clean_action_and_the_noise_drifts_only_fx_fy_tz():
 
 
 def test_the_recorder_stores_the_label_and_the_env_executes_the_noisy_action():
-    env = ConnectorInsertionEnv("D", "positioning", image_size=16, realism="ideal")
+    # seeded: the F/T noise of `ideal` is drawn per reset, and about 1 noise draw in 30 (seed 7 of
+    # 0-29) leaves this demo short of the depth, which made an unseeded run fail now and then in CI
+    env = ConnectorInsertionEnv("D", "positioning", image_size=16, realism="ideal", seed=0)
     try:
         controller = make_demonstrator("human-like-1-dart", env, seed=0)
         executed: list[np.ndarray] = []
