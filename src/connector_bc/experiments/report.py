@@ -681,7 +681,7 @@ def _latency_summary(results: Sequence[Mapping[str, Any]]) -> dict[str, float | 
 
 def report_policies(manifest, results, paper, out: Path) -> StudyReport:
     """Issue 18: the paper's network against ACT and Diffusion Policy, one row per (connector,
-    policy, m), and the demos curves of the best two."""
+    policy, m), and the demos curves of the best two (and of a third, studies.demos_curve_rows)."""
     table, figure = _policy_rows(manifest, results, out, "policies")
     derived = manifest.get("derived", {})
     best, curves = derived.get("best_two"), derived.get("curve_rows")

@@ -370,14 +370,6 @@ def ranked_policy_rows(entries: Sequence[Entry], results: Mapping[str, Any], see
     return sorted(order, key=lambda r: (-score[r], order.index(r)))
 
 
-def best_policy_rows(entries: Sequence[Entry], results: Mapping[str, Any], seeds: Sequence[int],
-                     count: int = 2) -> list[str] | None:
-    """The ``count`` rows with the highest mu_SR averaged over both connectors; None until every
-    cell of stage 1 is done."""
-    ranked = ranked_policy_rows(entries, results, seeds)
-    return None if ranked is None else ranked[:count]
-
-
 def demos_curve_rows(ranked: Sequence[str]) -> list[str]:
     """The best two rows, and where both are one policy kind, the best row of another kind too.
 
