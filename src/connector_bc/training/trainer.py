@@ -217,10 +217,10 @@ def train_run(cfg: TrainConfig, seed: int, out: Path) -> dict[str, Any]:
     torch.manual_seed(seed)
     np.random.seed(seed)
     policy = BCPolicy(config, train_set.stats).to(device)
-    if hasattr(policy.network, "fit_action_stats"):  # act, diffusion: their papers' action normalisation
-        policy.network.fit_action_stats(torch.from_numpy(train_set.actions()))
     if base is not None:
         policy.network.load_state_dict(base.network.state_dict())  # its own action statistics with it
+    elif hasattr(policy.network, "fit_action_stats"):  # act, diffusion: their papers' action normalisation
+        policy.network.fit_action_stats(torch.from_numpy(train_set.actions()))
     # fused: one kernel for all parameters; 1.37 ms a step against the per-tensor loop's 6.49 on one CPU thread
     # (benchmarks/train_step_speed.py, quiet dev VM)
     optimizer = torch.optim.Adam(policy.network.parameters(), lr=config.lr, fused=device.type in ("cpu", "cuda"))
