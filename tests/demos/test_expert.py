@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from connector_bc.connectors import load_connector
-from connector_bc.demos.expert import APPROACH, BACKOFF, PUSH, TWIST, HumanLikeExpert, HumanLikeExpertConfig
+from connector_bc.demos.expert import (APPROACH, BACKOFF, PUSH, TWIST, CleanLabelExpert, HumanLikeExpert,
+                                      HumanLikeExpertConfig, operator_config)
 from connector_bc.evaluation.runner import random_start_poses
 from connector_bc.rollout import run_episode
 from connector_bc.sim.env import ConnectorInsertionEnv
@@ -91,9 +92,31 @@ def test_the_registry_makes_both_demonstrators_and_names_the_known_ones():
     class Env:
         unwrapped = type("U", (), {"spec_connector": load_connector("D")})()
 
-    assert DEFAULT_DEMONSTRATOR == "human-like-1" and set(DEMONSTRATORS) == {"human-like-1", "human-like-2", "human-like-3",
-                                                                                "human-like-1-dart"}
+    assert DEFAULT_DEMONSTRATOR == "human-like-1" and set(DEMONSTRATORS) == {
+        "human-like-1", "human-like-2", "human-like-3", "human-like-1-dart", "human-like-2-coarse-sight",
+        "human-like-2-clean-labels", "spiral"}
     assert isinstance(make_demonstrator("human-like-1", Env()), HumanLikeExpertV1)
     assert isinstance(make_demonstrator("human-like-2", Env()), HumanLikeExpert)
+    coarse = make_demonstrator("human-like-2-coarse-sight", Env())
+    assert coarse.config.bias_lateral == 1.0e-3 and not coarse.config.yaw_from_corners
+    assert isinstance(make_demonstrator("human-like-2-clean-labels", Env()), CleanLabelExpert)
+    assert type(make_demonstrator("spiral", Env())).__name__ == "SpiralSearch"
     with pytest.raises(ValueError, match="human-like-1, human-like-2, human-like-3, human-like-1-dart"):
         make_demonstrator("robot-like", Env())
+
+
+def test_clean_labels_execute_as_human_like_2_and_store_the_action_before_tremor_and_jitter():
+    """Issue 36's label-noise row: the same executed demo, a label without tremor and jitter."""
+    from connector_bc.demos.recorder import record_episode
+
+    episodes = []
+    for cls in (HumanLikeExpert, CleanLabelExpert):
+        env = ConnectorInsertionEnv("D", image_size=32, seed=0, realism="hardware")
+        expert = cls(env.spec_connector, config=operator_config(env.realism.operator), seed=3)
+        env.reset(seed=11)
+        episodes.append(record_episode(env, expert, random_start_poses(env.spec_connector, 1, 4)[0]))
+    plain, clean = episodes
+    assert plain.steps == clean.steps and np.array_equal(plain.data["wrench"], clean.data["wrench"])
+    gap = np.abs(plain.data["action"] - clean.data["action"])
+    # the 7 Hz tremor (0.03 of full scale) is on fx, fy only; the push and the tilts carry no noise
+    assert 0.005 < gap[:, :2].mean() < 0.05 and gap[:, 2:5].max() < 1e-6

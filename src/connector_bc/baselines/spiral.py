@@ -120,3 +120,10 @@ class SpiralSearch(SearchController):
 
     def _resume_search(self) -> None:
         self._enter("descend")
+
+
+def make_demonstrator(env, seed: int = 0) -> SpiralSearch:
+    """The ``spiral`` demonstrator (demos/demonstrators.py): the search as a robot program that
+    records demos, blind (F/T and its own TCP pose only; issue 36). It has no randomness of its
+    own, so ``seed`` is unused."""
+    return SpiralSearch(env.unwrapped.spec_connector)

@@ -76,6 +76,14 @@ STEP_KEYS: dict[str, Column] = {
 
 ACTOR = Column("uint8", (), "who chose this step's action: 0 operator, 1 policy (format >= 3)")
 
+OPTIONAL_STEP_KEYS: dict[str, Column] = {
+    "tcp_pose": Column("float32", (4,), "the robot's own (x, y, z, yaw) of the tip from forward kinematics, "
+                       "world frame (info['tcp_pose']): proprioception, the own-motion input's source"),
+}
+"""Per-step keys a store may lack (stores made before they existed; writers that do not know them):
+created in every new store, NaN where a writer gave none, never in the episode checksum (it
+covers STEP_KEYS, so the checksums of older stores stay valid)."""
+
 # Per-episode metadata, meta/episodes/<field>.
 EPISODE_FIELDS: dict[str, Column] = {
     "connector": Column("str"),

@@ -112,6 +112,8 @@ class DemoStore:
             else:
                 _create(data, key, col, col.trailing, schema.STEP_CHUNK)
         _create(data, schema.ACTOR_COLUMN, schema.ACTOR, (), schema.STEP_CHUNK)
+        for key, col in schema.OPTIONAL_STEP_KEYS.items():
+            _create(data, key, col, col.trailing, schema.STEP_CHUNK)
         episodes = meta.create_group("episodes")
         for name, col in schema.EPISODE_FIELDS.items():
             _create(episodes, name, col, col.trailing, schema.META_CHUNK)
@@ -253,7 +255,10 @@ class DemoStore:
 
         from connector_bc.data.integrity import actor_checksum
 
+        optional = self._optional_columns(data, steps)
         for key, value in arrays.items():
+            _append(self._root[f"data/{key}"], value)
+        for key, value in optional.items():
             _append(self._root[f"data/{key}"], value)
         _append(self._root[f"data/{schema.ACTOR_COLUMN}"], actor)
         row = {**asdict(meta), "steps": steps, "checksum": episode_checksum(arrays),
@@ -263,6 +268,27 @@ class DemoStore:
         _append(self._root["meta/episode_ends"], np.array([end], dtype=np.int64))  # the commit
         self._ends = np.append(self._ends, end)
         return self.n_episodes - 1
+
+    def has_column(self, key: str) -> bool:
+        """Whether the store has the per-step array ``data/<key>`` (an optional key may be missing)."""
+        return key in self._root["data"]
+
+    def _optional_columns(self, data: Mapping[str, np.ndarray], steps: int) -> dict[str, np.ndarray]:
+        """The OPTIONAL_STEP_KEYS this store has, from ``data`` or NaN where ``data`` lacks them."""
+        out = {}
+        for key, col in schema.OPTIONAL_STEP_KEYS.items():
+            if not self.has_column(key):
+                if key not in data:
+                    continue
+                # a store made before the column existed gains it, NaN for the steps it already holds
+                _create(self._root["data"], key, col, col.trailing, schema.STEP_CHUNK)
+                if self.n_steps:
+                    _append(self._root[f"data/{key}"], np.full((self.n_steps, *col.trailing), np.nan, col.dtype))
+            value = np.asarray(data[key], dtype=col.dtype) if key in data else np.full((steps, *col.trailing), np.nan, col.dtype)
+            if value.shape != (steps, *col.trailing):
+                raise ValueError(f"data[{key!r}] has shape {value.shape}, expected {(steps, *col.trailing)}")
+            out[key] = value
+        return out
 
     @staticmethod
     def _actor_column(data: Mapping[str, np.ndarray], meta: EpisodeMeta, steps: int) -> np.ndarray:
@@ -319,7 +345,7 @@ class DemoStore:
                 dropped[name] = arr.shape[0] - length
                 arr.resize((length, *arr.shape[1:]))
 
-        for key in schema.STEP_KEYS:
+        for key in [*schema.STEP_KEYS, *(k for k in schema.OPTIONAL_STEP_KEYS if self.has_column(k))]:
             cut(f"data/{key}", self.n_steps)
         if f"data/{schema.ACTOR_COLUMN}" in self._root:
             cut(f"data/{schema.ACTOR_COLUMN}", self.n_steps)

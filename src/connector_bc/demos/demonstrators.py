@@ -6,6 +6,9 @@
 | ``human-like-2`` | ``demos/expert.py`` | damped crossover-model gains, settles before it pushes, twists then backs off and re-aligns with memory, never reads the wrench, yaw judged from the plug's corners (issue 13) |
 | ``human-like-3`` | ``demos/expert_v1.py`` (``make_releasing_expert``) | human-like-1 that lets go of the twist in contact: the compliant wrist and the chamfer turn the plug, as a person's wrist does (issue 13) |
 | ``human-like-1-dart`` | ``demos/perturbed.py`` (``make_dart_expert``) | human-like-1 whose executed action carries slow noise on fx, fy and tz while the store keeps its own action (DART): demos that show the way back from the drift BC falls into (issue 13) |
+| ``human-like-2-coarse-sight`` | ``demos/expert.py`` (``make_coarse_sight_expert``) | human-like-2 with a person's coarse sight of a small housing from a metre (1 mm, 2° bias): it must search by feel (issue 36) |
+| ``human-like-2-clean-labels`` | ``demos/expert.py`` (``make_clean_label_expert``) | human-like-2's very demos, but the store keeps its action before the per-step jitter and the tremor: what the label noise costs (issue 36) |
+| ``spiral`` | ``baselines/spiral.py`` (``make_demonstrator``) | the spiral search as a robot program: blind (F/T and its own TCP pose), so only a policy with the own-motion input can follow it (issue 36) |
 
 The name is part of every study dataset's key (``experiments/cells.py``), so datasets of two
 demonstrators never mix. ``human-like-2`` makes demos that look more like a person's, but BC
@@ -22,6 +25,10 @@ DEMONSTRATORS: dict[str, str] = {
     "human-like-2": "connector_bc.demos.expert",
     "human-like-3": "connector_bc.demos.expert_v1:make_releasing_expert",
     "human-like-1-dart": "connector_bc.demos.perturbed:make_dart_expert",
+    "human-like-2-coarse-sight": "connector_bc.demos.expert:make_coarse_sight_expert",
+    "human-like-2-clean-labels": "connector_bc.demos.expert:make_clean_label_expert",
+    # a robot program, not a person: it reads the wrench as any search does, so it is not in READS_WRENCH
+    "spiral": "connector_bc.baselines.spiral:make_demonstrator",
 }
 """name -> ``module`` (its ``make_expert``) or ``module:factory``; a factory takes ``(env, seed)``."""
 READS_WRENCH = {"human-like-1", "human-like-3", "human-like-1-dart"}

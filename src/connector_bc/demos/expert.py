@@ -148,7 +148,7 @@ class HumanLikeExpert:
         self._twist_sign = 1.0
         self._best_depth = -np.inf
         self._stalled = 0
-        self._aim = np.zeros(2)  # lateral offset of the aim point from the believed centre (search)
+        self._aim_offset = np.zeros(2)  # lateral offset of the aim point from the believed centre (search)
         self.jams = 0
         self.twists = 0
         if c.tremor > 0:  # drawn only with a tremor, so that without one the demos stay as they were
@@ -189,28 +189,50 @@ class HumanLikeExpert:
         if self.jams >= 2:
             angle = self.rng.uniform(0, 2 * math.pi)
             radius = c.search_step * self.spec.socket.clearance * (self.jams - 1)
-            self._aim = radius * np.array([math.cos(angle), math.sin(angle)])
+            self._aim_offset = radius * np.array([math.cos(angle), math.sin(angle)])
 
-    def select_action(self, obs: dict, info: dict) -> np.ndarray:
+    def _aim(self, seen: np.ndarray, velocity: np.ndarray, gain: float) -> tuple[float, float, float, float]:
+        """(fx, fy, approach push, yaw torque) toward what the person sees, before the phase's rules."""
         c = self.config
-        self._t += 1
-        true_pose = np.asarray(info["privileged"]["relative_pose"], dtype=float)
-        seen, velocity = self._perceive(true_pose)
-        dx, dy = seen[0] - self._aim[0], seen[1] - self._aim[1]
-        dz, dyaw = seen[2], seen[3]
-        depth = -true_pose[2]  # depth is felt (the plug stops), not seen: no lag on it
-        gain = 1.0
-        if self._overshooting:
-            sign = np.sign([dx, dy])
-            if self._first_sign is None:
-                self._first_sign = sign
-            elif np.any(sign != self._first_sign):
-                self._overshooting = False  # crossed over: from here on, careful again
-            gain = c.overshoot_gain
+        dx, dy = seen[0] - self._aim_offset[0], seen[1] - self._aim_offset[1]
         lead = c.lead_s
         fx = -gain * float(np.clip((dx + lead * velocity[0]) / c.lateral_saturation, -1, 1))
         fy = -gain * float(np.clip((dy + lead * velocity[1]) / c.lateral_saturation, -1, 1))
-        yaw_t = -float(np.clip((dyaw + lead * velocity[3]) / c.yaw_saturation, -1, 1))
+        yaw_t = -float(np.clip((seen[3] + lead * velocity[3]) / c.yaw_saturation, -1, 1))
+        push = float(np.clip((seen[2] - c.hover + lead * velocity[2]) / c.axial_saturation, -1, 1))
+        return fx, fy, push, yaw_t
+
+    def _phase_command(self, fx: float, fy: float, approach_push: float, yaw_t: float) -> tuple[float, float, float, float]:
+        """The phase's rules (set by :meth:`_update_phase`) applied to the aimed command."""
+        c = self.config
+        if self._pushed:  # pressing on a wall only adds friction (twice on the step a push turns into a twist)
+            fx, fy = 0.5 * fx, 0.5 * fy
+        if self.phase == TWIST:
+            grow = 1.0 + self._twist / max(c.twist_steps, 1)  # wider each swing
+            swing = math.sin(2 * math.pi * self._twist / c.twist_period_steps)
+            return 0.5 * fx, 0.5 * fy, c.twist_push, self._twist_sign * c.twist_torque * grow * (0.5 + swing)
+        if self.phase == PUSH:
+            return fx, fy, c.push, yaw_t
+        if self.phase == BACKOFF:
+            return fx, fy, -0.5, yaw_t
+        return fx, fy, approach_push, yaw_t
+
+    def _overshoot_gain(self, seen: np.ndarray) -> float:
+        c = self.config
+        if not self._overshooting:
+            return 1.0
+        sign = np.sign([seen[0] - self._aim_offset[0], seen[1] - self._aim_offset[1]])
+        if self._first_sign is None:
+            self._first_sign = sign
+        elif np.any(sign != self._first_sign):
+            self._overshooting = False  # crossed over: from here on, careful again
+        return c.overshoot_gain
+
+    def _update_phase(self, seen: np.ndarray, velocity: np.ndarray, depth: float) -> None:
+        """Approach, push, twist, back off: the state machine, from what the person sees and feels."""
+        c = self.config
+        dx, dy = seen[0] - self._aim_offset[0], seen[1] - self._aim_offset[1]
+        dz, dyaw = seen[2], seen[3]
         chamfer = self.spec.socket.chamfer
         lateral = math.hypot(dx, dy)
         in_mouth = depth > 0.5 * chamfer  # the walls guide it from here
@@ -235,8 +257,8 @@ class HumanLikeExpert:
             if self._backoff <= 0 or dz > c.hover:
                 self.phase, self._settled = APPROACH, 0
 
+        self._pushed = self.phase == PUSH
         if self.phase == PUSH:
-            push = c.push
             # A SpaceMouse gives no force feedback: the person sees the plug stop, nothing more.
             if depth > self._best_depth + c.jam_progress:
                 self._best_depth, self._stalled = depth, 0
@@ -247,24 +269,69 @@ class HumanLikeExpert:
                 self.phase, self._twist = TWIST, 0
                 self.twists += 1
                 self._twist_sign = -float(np.sign(dyaw) or 1.0) * (1.0 if self.jams % 2 == 0 else -1.0)
-            fx, fy = 0.5 * fx, 0.5 * fy  # pressing on a wall only adds friction
-        if self.phase == TWIST:
-            push = c.twist_push
-            grow = 1.0 + self._twist / max(c.twist_steps, 1)  # wider each swing
-            swing = math.sin(2 * math.pi * self._twist / c.twist_period_steps)
-            yaw_t = self._twist_sign * c.twist_torque * grow * (0.5 + swing)
-            fx, fy = 0.5 * fx, 0.5 * fy
-        elif self.phase == BACKOFF:
-            push = -0.5
-        elif self.phase == APPROACH:
-            push = float(np.clip((dz - c.hover + lead * velocity[2]) / c.axial_saturation, -1, 1))
 
-        self._output = puck_output(c, self._t, self.dt, self._phase0, (fx, fy, push, yaw_t), dyaw, self._output)
-        if c.tremor > 0:
-            tremor = c.tremor * np.sin(2 * math.pi * c.tremor_hz * self._t * self.dt + self._tremor_phase)
-            # on the hand, not in the smoothed state: the next step starts from the intended deflection
-            return np.concatenate([np.clip(self._output[:2] + tremor, -1, 1), self._output[2:]]).astype(np.float32)
-        return self._output.astype(np.float32)
+    def _with_tremor(self, output: np.ndarray) -> np.ndarray:
+        c = self.config
+        if c.tremor <= 0:
+            return output.astype(np.float32)
+        tremor = c.tremor * np.sin(2 * math.pi * c.tremor_hz * self._t * self.dt + self._tremor_phase)
+        # on the hand, not in the smoothed state: the next step starts from the intended deflection
+        return np.concatenate([np.clip(output[:2] + tremor, -1, 1), output[2:]]).astype(np.float32)
+
+    def select_action(self, obs: dict, info: dict) -> np.ndarray:
+        self._t += 1
+        true_pose = np.asarray(info["privileged"]["relative_pose"], dtype=float)
+        seen, velocity = self._perceive(true_pose)
+        depth = -true_pose[2]  # depth is felt (the plug stops), not seen: no lag on it
+        gain = self._overshoot_gain(seen)
+        aimed = self._aim(seen, velocity, gain)
+        self._update_phase(seen, velocity, depth)
+        command = self._phase_command(*aimed)
+        self._output = puck_output(self.config, self._t, self.dt, self._phase0, command, seen[3], self._output)
+        return self._with_tremor(self._output)
+
+
+class CleanLabelExpert(HumanLikeExpert):
+    """``human-like-2-clean-labels``: human-like-2 that executes exactly what human-like-2 does, while
+    the store keeps its action before the per-step jitter and the tremor (``recorded_action``, read
+    by demos/recorder.py, as DART's labels are): the same commands computed from the pose it
+    perceives without this step's jitter (lag and per-episode bias kept), through its own copy of
+    the hand's smoothing, and no tremor. It measures what the noise in the labels costs (issue 36).
+    The phase (push, twist, back off) follows the executed, jittered perception: the label differs
+    only in the aim, as a person's intent would."""
+
+    def reset(self) -> None:
+        super().reset()
+        self._seen_clean: deque[np.ndarray] = deque(maxlen=self.config.lag_steps + 2)
+        self._velocity_clean = np.zeros(4)
+        self._label_output = np.zeros(6, dtype=np.float32)
+        self.recorded_action: np.ndarray | None = None
+
+    def _perceive(self, true_pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        seen, velocity = super()._perceive(true_pose)  # draws the jitter, as human-like-2 does
+        self._seen_clean.append(np.asarray(true_pose, dtype=float) + self._bias)
+        i = max(0, len(self._seen_clean) - 1 - self.config.lag_steps)
+        if i >= 1:
+            raw = (self._seen_clean[i] - self._seen_clean[i - 1]) / self.dt
+            self._velocity_clean = 0.5 * self._velocity_clean + 0.5 * raw
+        self._clean = self._seen_clean[i]
+        return seen, velocity
+
+    def select_action(self, obs: dict, info: dict) -> np.ndarray:
+        self._t += 1
+        true_pose = np.asarray(info["privileged"]["relative_pose"], dtype=float)
+        seen, velocity = self._perceive(true_pose)
+        depth = -true_pose[2]
+        gain = self._overshoot_gain(seen)
+        aimed = self._aim(seen, velocity, gain)
+        aimed_clean = self._aim(self._clean, self._velocity_clean, gain)
+        self._update_phase(seen, velocity, depth)
+        c = self.config
+        self._output = puck_output(c, self._t, self.dt, self._phase0, self._phase_command(*aimed), seen[3], self._output)
+        self._label_output = puck_output(c, self._t, self.dt, self._phase0, self._phase_command(*aimed_clean),
+                                         self._clean[3], self._label_output)
+        self.recorded_action = np.clip(self._label_output, -1, 1).astype(np.float32)
+        return self._with_tremor(self._output)
 
 
 def operator_config(operator, base: HumanLikeExpertConfig | None = None) -> HumanLikeExpertConfig:
@@ -286,3 +353,40 @@ def make_expert(env, seed: int = 0, config: HumanLikeExpertConfig | None = None)
     if realism is not None and realism.operator.enabled:
         config = operator_config(realism.operator, config)
     return HumanLikeExpert(env.unwrapped.spec_connector, config=config, seed=seed)
+
+
+COARSE_SIGHT = {"bias_lateral": 1.0e-3, "jitter_lateral": 0.2e-3, "bias_yaw": math.radians(2.0),
+                "jitter_yaw": math.radians(0.4)}
+"""``human-like-2-coarse-sight``: a person judging a small housing from about a metre away.
+
+| value | here | frozen ``hardware`` | reading of the sources |
+|---|---|---|---|
+| ``bias_lateral`` σ | 1.0 mm | 0.15 mm | acuity (1 arcmin) resolves 0.29 mm at 1 m, but the mouth is under the plug, seen obliquely and foreshortened: a person aligns a hidden feature to about a millimetre, the top of the profile's own free range (0.15-1.0 mm, sim/realism.py: "through a webcam ~1 mm") |
+| ``jitter_lateral`` σ | 0.2 mm | 0.03 mm | a fifth of the bias, as the profile's |
+| ``bias_yaw`` σ | 2.0° | 1.0° | the top of the profile's "about 1-2°" |
+| ``jitter_yaw`` σ | 0.4° | 0.2° | a fifth of the bias |
+
+Lag and tremor stay the profile's. It keeps human-like-2's search in contact (twist, back off,
+look again, step around the believed centre), so most of its demos search by feel, as the
+paper's operator had to (issue 36).
+"""
+
+
+def make_coarse_sight_expert(env, seed: int = 0) -> HumanLikeExpert:
+    """``human-like-2-coarse-sight`` (:data:`COARSE_SIGHT`)."""
+    import dataclasses
+
+    realism = getattr(env.unwrapped, "realism", None)
+    base = HumanLikeExpertConfig()
+    if realism is not None and realism.operator.enabled:
+        base = operator_config(realism.operator)
+    config = dataclasses.replace(base, yaw_from_corners=False, **COARSE_SIGHT)
+    return HumanLikeExpert(env.unwrapped.spec_connector, config=config, seed=seed)
+
+
+def make_clean_label_expert(env, seed: int = 0) -> CleanLabelExpert:
+    """``human-like-2-clean-labels`` (:class:`CleanLabelExpert`): human-like-2's demos, labels
+    without the per-step jitter and the tremor."""
+    realism = getattr(env.unwrapped, "realism", None)
+    config = operator_config(realism.operator) if realism is not None and realism.operator.enabled else None
+    return CleanLabelExpert(env.unwrapped.spec_connector, config=config, seed=seed)

@@ -1,7 +1,7 @@
 """Record one env episode driven by a controller, at the env's 20 Hz control rate.
 
 Alignment (what index t means): step t of an episode stores the observation the controller saw
-(``wrench[t]``, ``image[t]``, ``time[t]``, ``privileged_pose[t]``) and the action it chose from it
+(``wrench[t]``, ``image[t]``, ``time[t]``, ``privileged_pose[t]``, ``tcp_pose[t]``) and the action it chose from it
 (``action[t]``). So ``action[t]`` is the paper's target wrench ŵ_{t+1} for the history ending at
 t (eq. 2). The observation after the last action is not stored (no action belongs to it); an
 episode of T steps therefore has T observations and T actions.
@@ -65,6 +65,11 @@ def _relative_pose(info: dict) -> np.ndarray:
     return np.full(4, np.nan, np.float32) if pose is None else np.asarray(pose, np.float32).reshape(4)
 
 
+def _tcp_pose(info: dict) -> np.ndarray:
+    pose = info.get("tcp_pose")
+    return np.full(4, np.nan, np.float32) if pose is None else np.asarray(pose, np.float32).reshape(4)
+
+
 def record_episode(
     env: Any,
     controller: Controller,
@@ -83,7 +88,7 @@ def record_episode(
     obs, info = env.reset(options={"start_pose": start_pose})
     controller.reset()
     dt = 1.0 / config.control_hz
-    wrench, image, action, times, pose = [], [], [], [], []
+    wrench, image, action, times, pose, tcp = [], [], [], [], [], []
     next_tick = time.perf_counter()
     terminated = truncated = False
     while not (terminated or truncated) and len(action) < config.max_steps:
@@ -100,6 +105,7 @@ def record_episode(
         action.append(act if label is None else np.clip(np.asarray(label, np.float32).reshape(6), -1.0, 1.0))
         times.append(float(info.get("time", len(times) * dt)))
         pose.append(_relative_pose(info))
+        tcp.append(_tcp_pose(info))
         obs, _, terminated, truncated, info = env.step(act)
         if on_step is not None:
             on_step(obs, info)
@@ -114,5 +120,6 @@ def record_episode(
         "action": np.stack(action),
         "time": np.asarray(times, np.float64),
         "privileged_pose": np.stack(pose),
+        "tcp_pose": np.stack(tcp),
     }
     return Episode(data, success, failure, start_pose, len(action), {k: v for k, v in info.items() if k != "privileged"})

@@ -89,6 +89,9 @@ class EpisodeBuffer:
             "action": np.stack([x.target for x in r]).astype(np.float32),
             "time": np.asarray([float(x.info.get("time", np.nan)) for x in r], np.float64),
             "privileged_pose": np.stack(pose),
+            # the robot's own forward kinematics, as the own-motion input reads it (policy/inputs.py)
+            "tcp_pose": np.stack([np.asarray(x.info.get("tcp_pose", np.full(4, np.nan)), np.float32).reshape(-1)[:4]
+                                  for x in r]),
             "actor": np.asarray([schema.ACTORS.index(x.actor) for x in r], np.uint8),
         }
 
