@@ -30,6 +30,10 @@ operator's corrections.
 ``max_episodes`` counts the episodes that are not interventions; every intervention episode of the
 split is used.
 
+**Extra inputs** (``SamplerConfig.inputs``, data/inputs.py): ``motion`` and ``oracle`` are appended
+to ``observation.wrench`` as further channels, (k, 6 + extra_dim); the oracle's noise is drawn
+per sample from ``default_rng([seed, epoch, index, 1])``, in the validation split too.
+
 Augmentation (training split only, see :mod:`.augment`) draws from
 ``default_rng([seed, epoch, index])``: call :meth:`DemoDataset.set_epoch` once per epoch.
 """
@@ -44,6 +48,7 @@ import numpy as np
 import torch
 
 from connector_bc.data import keys
+from connector_bc.data import inputs as extra_inputs
 from connector_bc.data.augment import AugmentConfig, augment_history
 from connector_bc.data.schema import OPERATOR
 from connector_bc.data.normalization import NormStats, compute_stats
@@ -72,8 +77,14 @@ class SamplerConfig:
     operator_weight: float | None = 1.0
     """With ``learn_from="all"``: the sampling weight of operator steps of intervention episodes
     (None = balanced against all other samples; 1 = no weighting)."""
+    inputs: tuple[str, ...] = extra_inputs.PAPER_INPUTS
+    """The policy's inputs (data/inputs.py); extras are appended to the wrench channels."""
+    oracle_noise: tuple[float, float] = (0.0, 0.0)
+    """With the ``oracle`` input: per-step Gaussian σ of its (dx, dy) in mm and of its yaw in deg."""
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "inputs", extra_inputs.parse_inputs(self.inputs))
+        object.__setattr__(self, "oracle_noise", extra_inputs.check_oracle_noise(self.oracle_noise))
         if self.history < 1 or self.horizon < 1:
             raise ValueError(f"history (k) and horizon (h) must be >= 1, got {self.history}, {self.horizon}")
         if self.episode_end not in ("pad", "drop"):
@@ -134,13 +145,29 @@ class DemoDataset(torch.utils.data.Dataset):
         in_memory = config.in_memory
         if in_memory is None:
             in_memory = self.store.n_steps * (h * w + 4 * 6) <= config.max_memory_bytes
-        self._arrays = _Arrays(self.store, ("image", "wrench", "action"), in_memory)
+        self._extras = extra_inputs.extras(config.inputs)
+        columns = tuple(dict.fromkeys(extra_inputs.STORE_COLUMN[n] for n in self._extras))
+        for column in columns:
+            self._check_column(column)
+        self._arrays = _Arrays(self.store, ("image", "wrench", "action", *columns), in_memory)
         self._operator = self.store.actors() == OPERATOR  # (T_total,) bool
         self.stats = stats if stats is not None else self._train_stats()
         self._index = self._build_index()  # (n, 3): global start of the episode, T, t
         if len(self._index) == 0:
             raise ValueError(f"{self.store.path}: no {split!r} samples (learn_from={config.learn_from!r})")
         self.sample_weights = self._sample_weights()
+
+    def _check_column(self, column: str) -> None:
+        """An extra input needs its column, recorded in every step of the split."""
+        if not self.store.has_column(column):
+            raise ValueError(f"{self.store.path}: no data/{column}, which --inputs {','.join(self.config.inputs)} "
+                             "reads; the store was made before it existed: collect it again")
+        values = self.store.step_data(column)
+        steps = np.concatenate([np.arange(self.store.episode_slice(int(e)).start, self.store.episode_slice(int(e)).stop)
+                                for e in self.episodes])
+        if np.isnan(values[steps]).any():
+            raise ValueError(f"{self.store.path}: data/{column} is NaN in some {self.split!r} steps (a writer that "
+                             f"did not record it); --inputs {','.join(self.config.inputs)} needs it")
 
     def _select(self, split: str) -> np.ndarray:
         episodes = self.store.split_indices(split)
@@ -197,6 +224,16 @@ class DemoDataset(torch.utils.data.Dataset):
             rows.append(np.stack([np.full_like(t, sl.start), np.full_like(t, length), t], axis=1))
         return np.concatenate(rows) if rows else np.zeros((0, 3), np.int64)
 
+    def _extra_channels(self, start: int, obs_idx: np.ndarray, index: int) -> np.ndarray:
+        """(k, extra_dim) of the history steps ``obs_idx``; motion is relative to the episode's first step."""
+        has = lambda name: name in self._extras  # noqa: E731
+        tcp = self._arrays.window("tcp_pose", obs_idx) if has("motion") else None
+        origin = self._arrays.window("tcp_pose", np.array([start]))[0] if has("motion") else None
+        pose = self._arrays.window("privileged_pose", obs_idx) if has("oracle") else None
+        rng = np.random.default_rng([self.config.seed, self.epoch, index, 1])
+        return extra_inputs.extra_channels(self._extras, tcp_pose=tcp, origin=origin, relative_pose=pose,
+                                           noise=self.config.oracle_noise, rng=rng)
+
     @property
     def augmenting(self) -> bool:
         """Augmentation is on only for the training split."""
@@ -235,6 +272,8 @@ class DemoDataset(torch.utils.data.Dataset):
             images = augment_history(images, obs_mask, rng, self.config.augment)
         images = self.stats.normalize_image(images, out=images)
         wrench = self.stats.normalize_wrench(self._arrays.window("wrench", obs_idx).astype(np.float32))  # (k, 6)
+        if self._extras:
+            wrench = np.concatenate([wrench, self._extra_channels(start, obs_idx, index)], axis=1)  # (k, 6 + d)
         images[~obs_mask] = 0.0
         wrench[~obs_mask] = 0.0
         action = self._arrays.window("action", act_idx).astype(np.float32)  # (h, 6)

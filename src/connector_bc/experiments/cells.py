@@ -66,6 +66,9 @@ def _key_form(config: dict[str, Any]) -> dict[str, Any]:
     data = {k: v for k, v in data.items() if k != "realism"}
     return {**config, "data": data} if "data" in config else data
 
+FRESH_SEED = 1000
+"""Fresh test poses of seed s are drawn from seed FRESH_SEED + s (BCCell.eval_poses)."""
+
 CELL_FORMAT = 1
 """Bumped when a change of the protocol makes old results incomparable (it is part of every key)."""
 
@@ -253,9 +256,18 @@ class BCCell:
     execution: str = "first"
     """How the chunk is executed (evaluate --execute, canonical spelling): first | n:N | ensemble:m;
     left out of the key when first, so the paper's cells keep their keys."""
+    inputs: str = "wrench,image"
+    """What the policy reads (train --inputs, data/inputs.py); left out of the key for the paper's."""
+    oracle_noise: str = "0,0"
+    """With the oracle input: its per-step σ, "mm,deg" (train --oracle-noise)."""
+    eval_poses: str = "stored"
+    """stored: the dataset's J stored test poses (one set for every seed); fresh: ``trials`` poses
+    drawn per seed from seed FRESH_SEED + seed (evaluate --seed), the poses of issues 16-18's fresh
+    evaluations, so that their results pair with these."""
 
     NOT_IN_KEY: ClassVar[tuple[str, ...]] = ("latency_steps",)
-    DEFAULT_OUT_OF_KEY: ClassVar[dict[str, Any]] = {"policy": "bc", "execution": "first"}
+    DEFAULT_OUT_OF_KEY: ClassVar[dict[str, Any]] = {"policy": "bc", "execution": "first", "inputs": "wrench,image",
+                                                    "oracle_noise": "0,0", "eval_poses": "stored"}
     """Fields left out of the key while they hold these values (the cells made before they existed)."""
 
     def config(self) -> dict[str, Any]:
@@ -277,7 +289,12 @@ class BCCell:
         """The folder of the trained run under ``runs/``: the key of this cell executed the paper's
         way. The execution mode acts at evaluation only, so every mode of one training shares its
         training (issue 18's execution-mode table costs evaluations, not trainings)."""
-        return self.key if self.execution == "first" else dataclasses.replace(self, execution="first").key
+        first = dataclasses.replace(self, execution="first", eval_poses="stored")
+        return self.key if first == self else first.key
+
+    def eval_seed(self) -> int | None:
+        """The seed of the fresh test poses (None: the stored ones)."""
+        return None if self.eval_poses == "stored" else FRESH_SEED + self.seed
 
     def label(self) -> str:
         d = self.data
@@ -285,6 +302,12 @@ class BCCell:
         m = f" m={self.max_demos}" if self.max_demos else ""
         kind = "" if self.policy == "bc" else f"{self.policy} "
         execute = "" if self.execution == "first" else f" --execute {self.execution}"
+        if self.inputs != "wrench,image":
+            execute += f" --inputs {self.inputs}" + (f" noise {self.oracle_noise}" if "oracle" in self.inputs else "")
+        if self.data.demonstrator != "human-like-2":
+            execute += f" demos {self.data.demonstrator}"
+        if self.eval_poses != "stored":
+            execute += f" {self.trials} fresh poses"
         return (f"{kind}{vision} {self.sensor} {self.head if self.policy == 'bc' else ''} k={self.history} "
                 f"h={self.horizon}{m}{execute} {d.connector}/{d.setup} {d.grid} {d.image_size}px "
                 f"seed={self.seed}").replace("  ", " ")
@@ -299,7 +322,8 @@ class BCCell:
             head=self.head if self.policy == "bc" else None, policy=self.policy, history=self.history, horizon=self.horizon, epochs=self.epochs, max_demos=self.max_demos,
             select_by=self.select_by, seed=self.seed, trials=0, progress=False, threads=ctx.threads,
             resume=True, device=ctx.device, readout=self.readout, pretrained=self.pretrained,
-            image_size=self.data.image_size)  # fmt: skip
+            image_size=self.data.image_size, inputs=None if self.inputs == "wrench,image" else self.inputs,
+            oracle_noise=tuple(float(v) for v in self.oracle_noise.split(",")) if "oracle" in self.inputs else None)  # fmt: skip
 
     def run(self, ctx: CellContext) -> dict[str, Any]:
         import torch
@@ -324,7 +348,7 @@ class BCCell:
             train_s = time.perf_counter() - tick
             tick = time.perf_counter()
             execution = self.execution_config()
-            evaluation = evaluate_run(run_dir, self.trials, progress=False, execution=execution)
+            evaluation = evaluate_run(run_dir, self.trials, seed=self.eval_seed(), progress=False, execution=execution)
             eval_s = time.perf_counter() - tick
             device = pick_device(ctx.device)
             policy = load_policy(run_dir, device)
@@ -399,8 +423,53 @@ class BaselineCell:
                            "total_s": time.perf_counter() - start}}
 
 
-Cell = BCCell | BaselineCell
-CELL_KINDS: dict[str, type] = {"bc": BCCell, "baseline": BaselineCell}
+@dataclass(frozen=True)
+class DemonstratorCell:
+    """A scripted demonstrator (demos/demonstrators.py) as a controller, on a BC cell's fresh test
+    poses: the teacher's own success beside its student's (issue 36's budget)."""
+
+    kind: ClassVar[str] = "demonstrator"
+    data: DatasetSpec
+    trials: int
+    seed: int = 0
+    """The fresh poses of BC seed ``seed`` (FRESH_SEED + seed), and the demonstrator's own seed."""
+
+    def config(self) -> dict[str, Any]:
+        return {"kind": self.kind, "format": CELL_FORMAT, **asdict(self), "data": _spec_dict(self.data)}
+
+    @property
+    def key(self) -> str:
+        return stable_hash(_key_form(self.config()))
+
+    def label(self) -> str:
+        return f"demonstrator {self.data.demonstrator} {self.data.connector}/{self.data.setup} {self.trials} fresh poses seed={self.seed}"
+
+    def group(self) -> dict[str, Any]:
+        return {k: v for k, v in self.config().items() if k != "seed"}
+
+    def run(self, ctx: CellContext) -> dict[str, Any]:
+        from types import SimpleNamespace
+
+        from connector_bc.connectors import load_connector
+        from connector_bc.demos.demonstrators import make_demonstrator
+        from connector_bc.evaluation.runner import evaluate_controller, random_start_poses
+
+        spec, profile = load_connector(self.data.connector), resolve_realism(self.data.realism)
+        # what a demonstrator reads of its env: the connector and the profile (its operator factor)
+        env = SimpleNamespace(unwrapped=SimpleNamespace(spec_connector=spec, realism=profile))
+        seed = FRESH_SEED + self.seed
+        start = time.perf_counter()
+        result = evaluate_controller(lambda _: make_demonstrator(self.data.demonstrator, env, seed=self.seed), spec,
+                                     self.data.setup, random_start_poses(spec, self.trials, seed),
+                                     image_size=self.data.image_size, seed=seed, progress=False,
+                                     label=self.data.demonstrator, realism=self.data.realism)
+        result["poses"] = f"{self.trials} fresh poses (seed {seed})"
+        return {"eval": _eval_fields(result), "timing": {"eval_s": time.perf_counter() - start,
+                                                          "total_s": time.perf_counter() - start}}
+
+
+Cell = BCCell | BaselineCell | DemonstratorCell
+CELL_KINDS: dict[str, type] = {"bc": BCCell, "baseline": BaselineCell, "demonstrator": DemonstratorCell}
 
 
 def cell_from_config(config: dict[str, Any]) -> Cell:
@@ -450,5 +519,5 @@ def cell_demonstrator(result: dict[str, Any]) -> str:
     return result["config"]["data"].get("demonstrator", LEGACY_DEMONSTRATOR)
 
 
-__all__ = ["LEGACY_DEMONSTRATOR", "LEGACY_IMAGES", "cell_images", "BCCell", "BaselineCell", "cell_demonstrator", "Cell", "CellContext", "CellTrainConfig", "DatasetSpec", "Paths",
+__all__ = ["FRESH_SEED", "DemonstratorCell", "LEGACY_DEMONSTRATOR", "LEGACY_IMAGES", "cell_images", "BCCell", "BaselineCell", "cell_demonstrator", "Cell", "CellContext", "CellTrainConfig", "DatasetSpec", "Paths",
            "cell_from_config", "ensure_dataset", "load_result", "load_results", "run_cell", "stable_hash"]

@@ -426,6 +426,39 @@ def _execution(scale: Scale, state: Mapping[str, Any]) -> list[Entry]:
     return entries
 
 
+def budget_trials(scale: Scale) -> int:
+    """Fresh poses per seed of the budget's rows: 100 (the issue's), or the tiny scale's J."""
+    from connector_bc.experiments.budget import BUDGET_TRIALS
+
+    return scale.trials if scale.name == "tiny" else BUDGET_TRIALS
+
+
+def _budget(scale: Scale, state: Mapping[str, Any]) -> list[Entry]:
+    """Issue 36's error budget (experiments/budget.py): every row on the car door and D under
+    ``hardware`` (:func:`policies_scale`), on fresh poses per seed, each beside its demonstrator's
+    own run on the same poses."""
+    from connector_bc.experiments.budget import BUDGET_ROWS
+    from connector_bc.experiments.cells import DemonstratorCell
+
+    scale = policies_scale(scale)
+    state["derived"]["realism"] = scale.realism
+    trials = budget_trials(scale)
+    entries, teachers = [], {}
+    for connector, data in dict(policy_datasets(scale)).items():
+        for row in BUDGET_ROWS:
+            taught = dataclasses.replace(data, demonstrator=row.demonstrator)
+            for seed in scale.seeds:
+                teacher = DemonstratorCell(taught, trials, seed)
+                teachers.setdefault(teacher.key, Entry(teacher, {"teacher": row.demonstrator, "connector": connector}))
+                if connector not in row.connectors:
+                    continue
+                cell = dataclasses.replace(bc_cell(scale, taught, seed, history=row.history, horizon=10),
+                                           trials=trials, inputs=row.inputs, oracle_noise=row.oracle_noise,
+                                           eval_poses="fresh")
+                entries.append(Entry(cell, {"row": row.label, "axis": row.axis, "connector": connector}))
+    return entries + list(teachers.values())
+
+
 class StageBlocked(Exception):
     """A stage needs results of an earlier stage that are not all there (a cell failed)."""
 
@@ -448,10 +481,12 @@ STUDIES: dict[str, Study] = {
                       "profile)", "policies", (_policies, _policies_demos)),
     "execution": Study("execution", "Chunk execution modes of the paper's network (car door and D, hardware "
                        "profile)", "execution", (_execution,)),
+    "budget": Study("budget", "Error budget: what BC sees, what it imitates, and label noise (car door and D, "
+                    "hardware profile, fresh poses)", "budget", (_budget,)),
 }
 PAPER_ORDER: tuple[str, ...] = ("backbones", "history-horizon", "sensor", "heads", "demos", "connectors",
                                 "mse-vs-success")
-STUDY_NAMES: tuple[str, ...] = (*PAPER_ORDER, "realism", "calibration", "policies", "execution", "paper")
+STUDY_NAMES: tuple[str, ...] = (*PAPER_ORDER, "realism", "calibration", "policies", "execution", "budget", "paper")
 
 
 def resolve_studies(name: str) -> list[Study]:

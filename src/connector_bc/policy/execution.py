@@ -92,7 +92,7 @@ class ChunkExecutor:
         self._chunks.clear()
 
     def select_action(self, obs: dict, info: dict | None = None) -> np.ndarray:
-        self.policy.observe(obs)
+        self.policy.observe(obs, info)
         c = self.config
         if c.mode == "receding":
             action = self.policy.plan()[0]

@@ -17,13 +17,16 @@ def inference_latency(policy: Any, steps: int, warmup: int = 20, seed: int = 0,
     rng = np.random.default_rng(seed)
     observations = [{"image": rng.integers(0, 256, (size, size), dtype=np.uint8),
                      "wrench": rng.normal(size=6).astype(np.float32)} for _ in range(16)]
+    # what a policy with extra inputs (data/inputs.py) reads from the step's info; ignored by the others
+    infos = [{"tcp_pose": rng.normal(size=4) * 1e-3, "privileged": {"relative_pose": rng.normal(size=4) * 1e-3}}
+             for _ in range(16)]
     policy.reset()
     for i in range(warmup):
-        policy.select_action(observations[i % len(observations)])
+        policy.select_action(observations[i % len(observations)], infos[i % len(infos)])
     ms = np.empty(max(steps, 1))
     for i in range(len(ms)):
         tick = time.perf_counter()
-        policy.select_action(observations[i % len(observations)])  # returns numpy: synchronises a GPU
+        policy.select_action(observations[i % len(observations)], infos[i % len(infos)])  # numpy: syncs a GPU
         ms[i] = (time.perf_counter() - tick) * 1e3
     return {"median": float(np.median(ms)), "p99": float(np.percentile(ms, 99)), "max": float(ms.max()),
             "steps": int(len(ms))}

@@ -38,6 +38,7 @@ from typing import ClassVar
 import torch
 from torch import nn
 
+from connector_bc.data.inputs import PAPER_INPUTS, check_oracle_noise, extra_dim, parse_inputs
 from connector_bc.policy.act import ACTConfig, ACTNetwork
 from connector_bc.policy.diffusion import DiffusionConfig, DiffusionNetwork
 from connector_bc.policy.heads import HeadConfig, build_action_head
@@ -75,8 +76,13 @@ class PolicyConfig:
     """kind act only: the ACT network (policy/act.py)."""
     diffusion: DiffusionConfig = field(default_factory=DiffusionConfig)
     """kind diffusion only: the Diffusion Policy network (policy/diffusion.py)."""
+    inputs: tuple[str, ...] = PAPER_INPUTS
+    """What the policy reads (data/inputs.py): the paper's wrench and image, and extras (motion,
+    oracle) appended to the wrench as further sensor channels; extras only for kind bc."""
+    oracle_noise: tuple[float, float] = (0.0, 0.0)
+    """With the oracle input: per-step σ of its (dx, dy), mm, and of its yaw, deg."""
 
-    OPTIONAL_KEYS: ClassVar[tuple[str, ...]] = ("kind", "head", "act", "diffusion")
+    OPTIONAL_KEYS: ClassVar[tuple[str, ...]] = ("kind", "head", "act", "diffusion", "inputs", "oracle_noise")
     """Keys :meth:`to_dict` leaves out where the kind does not use them (a checkpoint may lack them)."""
 
     def __post_init__(self) -> None:
@@ -88,6 +94,10 @@ class PolicyConfig:
             raise ValueError(f"image_size must be >= 16 px, got {self.image_size}")
         if self.lr <= 0 or self.batch_size < 1 or self.epochs < 1:
             raise ValueError("lr must be > 0, batch_size and epochs >= 1")
+        self.inputs = parse_inputs(self.inputs)
+        self.oracle_noise = check_oracle_noise(self.oracle_noise)
+        if extra_dim(self.inputs) and self.kind != "bc":
+            raise ValueError(f"--inputs {','.join(self.inputs)}: extra inputs are for --policy bc only, not {self.kind}")
 
     def to_dict(self) -> dict:
         """As config.json stores it: a ``bc`` config exactly as before policy kinds existed."""
@@ -99,6 +109,11 @@ class PolicyConfig:
         for section in ("act", "diffusion"):
             if self.kind != section:
                 del d[section]
+        # the paper's inputs leave config.json as it was before extra inputs existed
+        if self.inputs == PAPER_INPUTS:
+            del d["inputs"]
+        if "oracle" not in self.inputs:
+            del d["oracle_noise"]
         return d
 
 
@@ -111,12 +126,12 @@ class PolicyNetwork(nn.Module):
         super().__init__()
         self.config = config
         self.vision = build_vision_backbone(config.vision, config.history, config.image_size)
-        self.sensor = build_sensor_backbone(config.sensor, config.history, WRENCH_DIM)
+        self.sensor = build_sensor_backbone(config.sensor, config.history, sensor_channels(config))
         self.feature_dim = self.vision.out_features + self.sensor.out_features
         self.head = build_action_head(config.head, self.feature_dim, config.horizon, ACTION_DIM)
 
     def observation_features(self, images: torch.Tensor, wrench: torch.Tensor) -> torch.Tensor:
-        # images: (B, k, H, W), wrench: (B, k, 6), both z-normalised
+        # images: (B, k, H, W), wrench: (B, k, 6 + extras), both normalised
         return torch.cat([self.vision(images), self.sensor(wrench)], dim=1)  # x: (B, F)
 
     def forward_with_features(self, images: torch.Tensor, wrench: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -150,8 +165,13 @@ class PolicyNetwork(nn.Module):
         c = self.config
         return (
             torch.zeros(batch, c.history, c.image_size, c.image_size, device=device),
-            torch.zeros(batch, c.history, WRENCH_DIM, device=device),
+            torch.zeros(batch, c.history, sensor_channels(c), device=device),
         )
+
+
+def sensor_channels(config: PolicyConfig) -> int:
+    """The wrench's 6 channels plus the extra inputs' (data/inputs.py)."""
+    return WRENCH_DIM + extra_dim(config.inputs)
 
 
 POLICY_NETWORKS: dict[str, type[nn.Module]] = {"bc": PolicyNetwork, "act": ACTNetwork, "diffusion": DiffusionNetwork}
@@ -224,6 +244,7 @@ __all__ = [
     "POLICY_NETWORKS",
     "network_class",
     "WRENCH_DIM",
+    "sensor_channels",
     "PolicyConfig",
     "PolicyNetwork",
     "build_meta_network",

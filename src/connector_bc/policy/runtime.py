@@ -4,7 +4,10 @@
 ``select_action(obs, info=None)`` once per 20 Hz step, with ``obs = {"image": uint8 (H, W),
 "wrench": float32 (6,)}`` raw (N, N.m). It z-normalises the observation, appends it to a k-step
 history (oldest first), predicts the h x 6 chunk and returns its **first** action, clipped to
-[-1, 1] (receding horizon: it re-plans every step, as the paper does). ``info`` is ignored.
+[-1, 1] (receding horizon: it re-plans every step, as the paper does). ``info`` is read only by a
+policy with extra inputs (data/inputs.py: ``motion`` from ``info["tcp_pose"]``, relative to the
+episode's first step; ``oracle`` from ``info["privileged"]``, with its per-step noise drawn from a
+generator seeded per episode); they join the wrench history as further channels.
 
 History masking at the start of an episode: the paper masks the missing steps with zeros,
 ``w_{t<0} = 0, I_{t<0} = 0``. Here the missing entries are zero **after normalisation** (i.e. the
@@ -30,9 +33,10 @@ import numpy as np
 import torch
 from torch import nn
 
+from connector_bc.data import inputs as extra_inputs
 from connector_bc.data.normalization import NormStats
 from connector_bc.policy.losses import ACTION_NAMES
-from connector_bc.policy.model import ACTION_DIM, WRENCH_DIM, PolicyConfig, PolicyNetwork, build_network
+from connector_bc.policy.model import ACTION_DIM, WRENCH_DIM, PolicyConfig, PolicyNetwork, build_network, sensor_channels
 
 OBS_IMAGES = "observation.images"  # (B, k, H, W) float32, z-normalised
 OBS_WRENCH = "observation.wrench"  # (B, k, 6) float32, z-normalised
@@ -63,7 +67,8 @@ class BCPolicy(nn.Module):
         self.register_buffer("wrench_mean", torch.as_tensor(self.stats.wrench_mean, dtype=torch.float32), persistent=False)
         self.register_buffer("wrench_std", torch.as_tensor(self.stats.wrench_std, dtype=torch.float32), persistent=False)
         self._images: torch.Tensor | None = None  # (k, H, W) normalised history, oldest first
-        self._wrench: torch.Tensor | None = None  # (k, 6)
+        self._wrench: torch.Tensor | None = None  # (k, 6 + extras)
+        self._episodes = 0
         self.reset()
 
     @property
@@ -88,7 +93,10 @@ class BCPolicy(nn.Module):
         """Clear the history: every step is 'missing' (zero in the normalised space)."""
         c = self.config
         self._images = torch.zeros(c.history, c.image_size, c.image_size, device=self.device)
-        self._wrench = torch.zeros(c.history, WRENCH_DIM, device=self.device)
+        self._wrench = torch.zeros(c.history, sensor_channels(c), device=self.device)
+        self._origin: np.ndarray | None = None  # the episode's first TCP pose (motion input)
+        self._noise_rng = np.random.default_rng([0x0AC1E, self._episodes])  # the oracle's per-step noise
+        self._episodes += 1
         self.network.reset_sampling()
 
     def _check_obs(self, image: np.ndarray, wrench: np.ndarray, lead: tuple[int, ...]) -> None:
@@ -101,19 +109,32 @@ class BCPolicy(nn.Module):
     @torch.inference_mode()
     def select_action(self, obs: dict, info: dict | None = None) -> np.ndarray:
         """One control step: append ``obs`` to the history, return the first action (6,) float32."""
-        self.observe(obs)
+        self.observe(obs, info)
         return clip_finite(self.plan()[0])
 
     @torch.inference_mode()
-    def observe(self, obs: dict) -> None:
+    def observe(self, obs: dict, info: dict | None = None) -> None:
         """Append one raw observation to the k-step history (without running the network): chunk
-        execution modes observe every step and plan only some (policy/execution.py)."""
+        execution modes observe every step and plan only some (policy/execution.py). ``info`` is
+        needed only with extra inputs."""
         image, wrench = np.asarray(obs["image"]), np.asarray(obs["wrench"], np.float32)
         self._check_obs(image, wrench, ())
         if self._images.device != self.device:  # moved with .to() since the last reset
             self._images, self._wrench = self._images.to(self.device), self._wrench.to(self.device)
         self._images = torch.cat([self._images[1:], self.normalize_images(image)[None]])  # (k, H, W)
-        self._wrench = torch.cat([self._wrench[1:], self.normalize_wrench(wrench)[None]])  # (k, 6)
+        sensor = self.normalize_wrench(wrench)
+        if extra_inputs.extra_dim(self.config.inputs):
+            sensor = torch.cat([sensor, self._extra_channels(info)])
+        self._wrench = torch.cat([self._wrench[1:], sensor[None]])  # (k, 6 + extras)
+
+    def _extra_channels(self, info: dict | None) -> torch.Tensor:
+        raw = extra_inputs.from_info(self.config.inputs, info, "BCPolicy.select_action")
+        if raw["tcp_pose"] is not None and self._origin is None:
+            self._origin = raw["tcp_pose"]  # the episode's first step: motion counts from here
+        extra = extra_inputs.extra_channels(self.config.inputs, tcp_pose=raw["tcp_pose"], origin=self._origin,
+                                            relative_pose=raw["relative_pose"], noise=self.config.oracle_noise,
+                                            rng=self._noise_rng)
+        return torch.as_tensor(extra, device=self.device)
 
     @torch.inference_mode()
     def plan(self) -> np.ndarray:
@@ -131,6 +152,9 @@ class BCPolicy(nn.Module):
     def predict_action_chunk(self, obs_history: dict) -> np.ndarray:
         """The unclipped chunk (h, 6) for a raw history ``{"image": uint8 (k, H, W), "wrench": (k, 6)}``,
         oldest first (also batched: (B, k, ...) -> (B, h, 6)). Does not touch the rollout history."""
+        if extra_inputs.extra_dim(self.config.inputs):
+            raise ValueError(f"predict_action_chunk: the policy reads --inputs {','.join(self.config.inputs)}; "
+                             "feed it step by step with select_action(obs, info)")
         image, wrench = np.asarray(obs_history["image"]), np.asarray(obs_history["wrench"], np.float32)
         batched = image.ndim == 4
         lead = (image.shape[0], self.config.history) if batched else (self.config.history,)

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
+from connector_bc.data.inputs import check_oracle_noise, extra_dim, parse_inputs
 from connector_bc.policy.model import PolicyConfig
 
 
@@ -35,6 +36,13 @@ class TrainConfig:
     """Override the sensor backbone: feedforward | lstm | cnn1d | rocket."""
     head: str | None = None
     """Override the action head: feedforward | transformer_encoder | transformer_full."""
+    inputs: str | None = None
+    """What the policy reads, e.g. wrench,image,motion (data/inputs.py): the paper's wrench and image
+    and the extras motion (the robot's own displacement since the episode's start, from its
+    kinematics) and oracle (the true relative pose: analysis only, `robot run` refuses it);
+    default: the preset's (wrench,image)."""
+    oracle_noise: tuple[float, float] | None = None
+    """With the oracle input: per-step Gaussian σ of its (dx, dy) in mm and of its yaw in deg."""
     history: int | None = None
     """k; default: the preset's."""
     horizon: int | None = None
@@ -92,6 +100,14 @@ class TrainConfig:
             raise ValueError(f"--lr {self.lr}: must be > 0")
         if self.operator_weight is not None and not self.operator_weight > 0:
             raise ValueError(f"--operator-weight {self.operator_weight}: must be > 0 (or None: balanced)")
+        if self.inputs is not None:
+            inputs = parse_inputs(self.inputs)
+            if extra_dim(inputs) and self.policy != "bc":
+                raise ValueError(f"--inputs {self.inputs}: extra inputs are for --policy bc only, not {self.policy}")
+        if self.oracle_noise is not None:
+            check_oracle_noise(self.oracle_noise)
+            if "oracle" not in parse_inputs(self.inputs or "wrench,image"):
+                raise ValueError(f"--oracle-noise {self.oracle_noise}: only with --inputs ...,oracle")
         if self.init == "base" and self.base_run is None:
             raise ValueError("--init base: needs --base-run RUN (the run whose weights to start from)")
         only = {"inference_steps": "diffusion", "act_image_encoder": "act", "head": "bc"}
@@ -134,4 +150,8 @@ class TrainConfig:
         if self.act_image_encoder is not None:
             config = dataclasses.replace(config, act=dataclasses.replace(config.act,
                                                                          image_encoder=self.act_image_encoder))
+        if self.inputs is not None:
+            config = dataclasses.replace(config, inputs=parse_inputs(self.inputs))
+        if self.oracle_noise is not None:
+            config = dataclasses.replace(config, oracle_noise=tuple(self.oracle_noise))
         return config

@@ -205,7 +205,8 @@ def train_run(cfg: TrainConfig, seed: int, out: Path) -> dict[str, Any]:
 
     sampler = SamplerConfig(history=config.history, horizon=config.horizon, episode_end=cfg.episode_end,
                             max_episodes=cfg.max_demos, augment=AugmentConfig(enabled=cfg.augment), seed=seed,
-                            learn_from=cfg.learn_from, operator_weight=cfg.operator_weight)
+                            learn_from=cfg.learn_from, operator_weight=cfg.operator_weight,
+                            inputs=config.inputs, oracle_noise=config.oracle_noise)
     base = None
     if cfg.init == "base":  # fine-tuning: the base run's weights, and its normalisation with them
         from connector_bc.policy.runtime import load_policy

@@ -1,0 +1,76 @@
+"""The error budget's rows (issue 36, ``connector-bc study budget``): why BC loses to a blind search
+in its own twin.
+
+Each row changes one thing against Table IV's cell (k = h = 10, 108 demos of ``human-like-2``, the
+``cpu`` preset, the ``hardware`` profile), along three axes, and every row is evaluated on 100
+fresh poses per seed (seed 1000 + s: the poses of issues 16-18's fresh evaluations, so the rows
+pair with those and with each other). Beside each BC row, its demonstrator runs on the same poses.
+
+| axis | rows | the question |
+|---|---|---|
+| reference | ``human-like-2`` as frozen, k = 10 and k = 1 | today's BC and its history gain |
+| sight | ``oracle`` input, exact and at σ = 0.25 mm / 0.5°, 0.5 / 1°, 1 / 2° | how precisely a perception module must see for BC to work (an upper bound: `robot run` refuses it) |
+| motion | ``--inputs wrench,image,motion`` | does the robot's own displacement since the start help (a real UR has it) |
+| teacher | ``human-like-2-coarse-sight`` (k = 10, 1); ``spiral`` without and with the motion input (k = 10; with motion also k = 1) | a teacher who searches by feel, as a person a metre away must: can BC clone a search |
+| labels | ``human-like-2-clean-labels`` | what the tremor and jitter in the labels cost |
+
+Not built here (said in the report): the hindsight pose labels and the region-of-interest crop.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+BUDGET_TRIALS = 100
+"""Fresh test poses per seed for every row (the issue: 100)."""
+BUDGET_CONNECTORS: tuple[str, ...] = ("car_door", "D")
+
+
+@dataclass(frozen=True)
+class BudgetRow:
+    label: str
+    axis: str
+    demonstrator: str = "human-like-2"
+    inputs: str = "wrench,image"
+    oracle_noise: str = "0,0"
+    """σ mm,deg of the oracle input."""
+    history: int = 10
+    connectors: tuple[str, ...] = BUDGET_CONNECTORS
+    """Where the row's BC runs: a teacher must give its 108 demos there (``CAR_DOOR_SPIRAL``,
+    ``D_COARSE``); its own success is measured on both."""
+
+
+CAR_DOOR_SPIRAL = ("The spiral inserted 13 of 111 car-door attempts under hardware while collecting (2026-12-19), "
+                   "so its 108 demos would take hours and cover a biased set of poses: its BC rows run on D only")
+D_COARSE = ("human-like-2 with coarse sight inserted 6 of 112 attempts on D under hardware while collecting "
+            "(2026-12-19): its search in contact does not find D's mouth from a 1 mm aim, so its BC rows run "
+            "on the car door only")
+
+BUDGET_ROWS: tuple[BudgetRow, ...] = (
+    BudgetRow("reference", "reference"),
+    BudgetRow("reference k=1", "reference", history=1),
+    BudgetRow("oracle exact", "sight", inputs="wrench,image,oracle"),
+    BudgetRow("oracle 0.25mm/0.5deg", "sight", inputs="wrench,image,oracle", oracle_noise="0.25,0.5"),
+    BudgetRow("oracle 0.5mm/1deg", "sight", inputs="wrench,image,oracle", oracle_noise="0.5,1"),
+    BudgetRow("oracle 1mm/2deg", "sight", inputs="wrench,image,oracle", oracle_noise="1,2"),
+    BudgetRow("own motion", "motion", inputs="wrench,image,motion"),
+    BudgetRow("coarse-sight teacher", "teacher", demonstrator="human-like-2-coarse-sight", connectors=("car_door",)),
+    BudgetRow("coarse-sight teacher k=1", "teacher", demonstrator="human-like-2-coarse-sight", history=1,
+              connectors=("car_door",)),
+    BudgetRow("coarse-sight teacher + motion", "teacher", demonstrator="human-like-2-coarse-sight",
+              inputs="wrench,image,motion", connectors=("car_door",)),
+    BudgetRow("spiral teacher", "teacher", demonstrator="spiral", connectors=("D",)),
+    BudgetRow("spiral teacher + motion", "teacher", demonstrator="spiral", inputs="wrench,image,motion",
+              connectors=("D",)),
+    BudgetRow("spiral teacher + motion k=1", "teacher", demonstrator="spiral", inputs="wrench,image,motion", history=1,
+              connectors=("D",)),
+    BudgetRow("clean labels", "labels", demonstrator="human-like-2-clean-labels"),
+)
+ORACLE_SIGMAS: dict[str, tuple[float, float]] = {r.label: tuple(float(v) for v in r.oracle_noise.split(","))
+                                                  for r in BUDGET_ROWS if "oracle" in r.inputs}
+"""The perception curve's x: (σ mm, σ deg) of each oracle row."""
+
+TEACHERS: tuple[str, ...] = tuple(dict.fromkeys(r.demonstrator for r in BUDGET_ROWS))
+"""Every row's demonstrator: each runs on both connectors' fresh poses (its own success)."""
+
+__all__ = ["CAR_DOOR_SPIRAL", "D_COARSE", "TEACHERS", "BUDGET_CONNECTORS", "BUDGET_ROWS", "BUDGET_TRIALS", "ORACLE_SIGMAS", "BudgetRow"]
