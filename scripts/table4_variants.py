@@ -21,6 +21,7 @@ results land in OUT/cells/<key>.json, one file per cell, as soon as each finishe
 
 from __future__ import annotations
 
+import multiprocessing
 import signal
 import sys
 from pathlib import Path
@@ -50,6 +51,29 @@ def variant_cell(scale, connector: str, seed: int, variant: str):
     return bc_cell(scale, dataset(scale, connector, POSITIONING_SETUP, grid, val), seed, **options)
 
 
+def stop_handler():
+    """The driver's SIGTERM / SIGINT handler. The first signal stops gracefully: SIGTERM takes the
+    backend's stop path (it forwards SIGINT to the workers, which save a resumable state), SIGINT a
+    plain KeyboardInterrupt (Ctrl-C reached the workers through the process group already; a second
+    SIGINT would cut their save short). The backend then waits for the workers to end. A second
+    signal of either kind means now: it terminates the workers, so that none outlives the driver
+    (a slow save, or a SIGINT that reached this process alone, would keep it waiting), and the
+    first stop ends as they exit. Installed for SIGINT too, so a driver started with `&` (SIGINT
+    ignored) takes `kill -INT` as well."""
+    seen: list[int] = []
+
+    def stop(signum, frame) -> None:
+        seen.append(signum)
+        if len(seen) == 1:
+            if signum == signal.SIGTERM:
+                raise_terminated(signum, frame)
+            raise KeyboardInterrupt
+        for child in multiprocessing.active_children():  # the pool's workers
+            child.terminate()
+
+    return stop
+
+
 def main(argv: list[str]) -> None:
     if len(argv) < 4:
         raise SystemExit(__doc__)
@@ -67,8 +91,11 @@ def main(argv: list[str]) -> None:
               "SR", rate, "error", error, flush=True)
 
     # SIGTERM must take the backend's stop path (as `connector-bc study` does): by default it kills
-    # this driver only and leaves its spawned workers training on.
-    signal.signal(signal.SIGTERM, raise_terminated)
+    # this driver only and leaves its spawned workers training on. One handler for both signals: it
+    # counts them (stop_handler says how).
+    stop = stop_handler()
+    signal.signal(signal.SIGTERM, stop)
+    signal.signal(signal.SIGINT, stop)
     try:
         LocalBackend(workers=workers, threads=1).run(cells, CellContext(paths=Paths(out, work), device="cpu", threads=1),
                                                      done)

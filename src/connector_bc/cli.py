@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import importlib
 import os
+import select
 import signal
 import sys
 import threading
@@ -68,7 +69,39 @@ def _interrupt_on_signals() -> None:
         signal.signal(signal.SIGTERM, terminate)
 
 
+SIGPIPE_EXIT = 141
+"""The exit code of a command whose reader closed the pipe early (``| head``): 128 + SIGPIPE (13),
+what a shell reports for a tool that SIGPIPE ended."""
+
+
 def main(argv: list[str] | None = None) -> int:
+    try:
+        code = _main(argv)
+        sys.stdout.flush()  # here, not at exit: a reader that left early must fail inside the try
+        return code
+    except BrokenPipeError:
+        if not _stdout_reader_gone():
+            raise  # another pipe (a worker's): a real error
+        # `connector-bc --help | head`: the reader has what it wanted, which is no error of ours.
+        # Python's docs ("Note on SIGPIPE"): point stdout at devnull, so that the interpreter's own
+        # flush at exit does not raise again, and end quietly.
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return SIGPIPE_EXIT
+
+
+def _stdout_reader_gone() -> bool:
+    """Whether stdout is a pipe whose reader has closed it (poll reports an error on its write end);
+    True where that cannot be told, as Python's docs assume."""
+    try:
+        poller = select.poll()
+        poller.register(sys.stdout.fileno(), select.POLLOUT)
+        return any(events & (select.POLLERR | select.POLLHUP) for _, events in poller.poll(0))
+    except (AttributeError, OSError, ValueError):  # no poll (Windows), no file descriptor
+        return True
+
+
+def _main(argv: list[str] | None) -> int:
     if argv is None and threading.current_thread() is threading.main_thread():
         _interrupt_on_signals()  # the console entry point only: never inside a caller's process
     argv = list(sys.argv[1:] if argv is None else argv)

@@ -70,6 +70,17 @@ def _fmt_stats(stats: dict[str, float]) -> str:
     return ", ".join(f"{k} {v:.1f}" if k == "mean" else f"{k} {v:g}" for k, v in stats.items())
 
 
+NOT_RECORDED = "unknown (not recorded)"
+"""What ``dataset info`` says of a store made before ``collect`` recorded the value."""
+
+
+def _fmt_realism(realism: dict | None) -> str:
+    if realism is None:
+        return NOT_RECORDED
+    values = realism["values_id"].partition("@")[2] if realism["values_id"] else "not readable"
+    return f"{realism['spec']}  (values {values})"
+
+
 def info(argv: list[str], prog: str) -> int:
     from connector_bc.data.info import summarize_store
     from connector_bc.data.store import StoreError
@@ -88,6 +99,8 @@ def info(argv: list[str], prog: str) -> int:
         f"store            {summary['path']}  (format v{summary['format_version']})",
         f"episodes         {summary['episodes']}  ({summary['steps']} steps)",
         f"image size       {h}x{w}",
+        f"realism          {_fmt_realism(summary['realism'])}",
+        f"demonstrator     {summary['demonstrator'] or NOT_RECORDED}",
         f"steps/episode    {_fmt_stats(summary['step_stats'])}",
     ]
     for split, stats in summary["step_stats_by_split"].items():

@@ -42,6 +42,22 @@ def actor_steps(store: DemoStore) -> dict[str, int]:
     return out
 
 
+def realism_summary(attrs: dict[str, Any]) -> dict[str, Any] | None:
+    """The realism profile a store was collected under, as ``collect`` recorded it: its spec and
+    its values' id (``name@hash``, sim/realism.py), which tells two profiles of one name apart
+    after a recalibration. None for a store from before profiles were recorded."""
+    from connector_bc.sim.realism import realism_from_attrs
+
+    if "realism" not in attrs and "realism_profile" not in attrs:
+        return None
+    try:
+        values_id = realism_from_attrs(attrs).values_id
+    except (KeyError, TypeError, ValueError):  # values of another version of the profile: still show the spec
+        values_id = None
+    spec = attrs.get("realism") or dict(attrs.get("realism_profile") or {}).get("spec")  # the full values hold it too
+    return {"spec": spec, "values_id": values_id}
+
+
 def summarize_store(path: str | Path) -> dict[str, Any]:
     """A JSON-serialisable summary of a store (committed episodes only)."""
     store = DemoStore.open(path, mode="r")
@@ -50,9 +66,12 @@ def summarize_store(path: str | Path) -> dict[str, Any]:
     lengths = store.episode_lengths
     splits = table["split"].astype(str)
     poses = store.start_poses()
+    attrs = store.attrs
     return {
         "path": str(store.path),
-        "format_version": store.attrs.get("format_version"),
+        "format_version": attrs.get("format_version"),
+        "realism": realism_summary(attrs),
+        "demonstrator": attrs.get("demonstrator"),
         "episodes": store.n_episodes,
         "steps": store.n_steps,
         "image_size": list(store.image_size),

@@ -66,16 +66,18 @@ class EvaluateArgs:
 
 def evaluate(argv: list[str], prog: str) -> int:
     args = tyro.cli(EvaluateArgs, args=argv, prog=prog)
+    # ValueError: cli.main prints it in one line and exits 2, as every user error (a SystemExit with
+    # a message exits 1); checked before the imports, which take seconds
+    if args.trials < 1:
+        raise ValueError(f"--trials {args.trials}: must be >= 1")
+    if args.threads < 1:
+        raise ValueError(f"--threads {args.threads}: must be >= 1")
     from connector_bc.connectors import default_setup, load_connector
     from connector_bc.evaluation.controllers import controller_factory
     from connector_bc.evaluation.report import print_table
     from connector_bc.evaluation.runner import evaluate_controller, random_start_poses
     from connector_bc.sim.realism import COMMAND_REALISM
 
-    if args.trials < 1:
-        raise SystemExit(f"{prog}: --trials = {args.trials}: must be >= 1")
-    if args.threads < 1:
-        raise SystemExit(f"{prog}: --threads = {args.threads}: must be >= 1")
     if args.workers < 1:
         raise ValueError(f"--workers {args.workers}: must be >= 1")
     for flag, value in (("--video-dir", args.video_dir), ("--rerun", args.rerun)):

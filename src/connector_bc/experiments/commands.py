@@ -12,6 +12,7 @@ from typing import Literal
 import tyro
 
 _USAGE = """usage: {prog} NAME[,NAME...] --out DIR [--scale cpu|paper|tiny] [--seeds 0,1,2] [--trials 30]
+                 [--realism ideal|hardware[:FACTOR=on|off,...]] [--rows PATTERNS] [--work DIR]
                  [--backend local|ray] [--address HOST:PORT] [--workers N] [--threads T] [--dry-run]
        {prog} report DIR
 

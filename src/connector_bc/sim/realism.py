@@ -38,10 +38,31 @@ import dataclasses
 import hashlib
 import json
 import math
+import re
 from dataclasses import dataclass, field
 from typing import Any
 
 FACTORS = ("ft", "camera", "controller", "parts", "operator")
+
+
+def _check_ranges(factor: str, values: Any, rules: dict[str, str]) -> None:
+    """Refuse a value outside its valid range, in one line that names the field and the range: a
+    negative σ, a camera behind the scene or a 700 % spread would otherwise run without a word.
+    ``rules`` maps a field to ``">= 0 N"``, ``"> 0 m"`` or ``"in [0, 1]"`` (an interval, open at a
+    round bracket), which is both the check and the message; NaN and infinities fail every rule."""
+    for name, rule in rules.items():
+        value = getattr(values, name)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ValueError(f"realism {factor}.{name} = {value!r}: must be a number {rule}")
+        if rule.startswith("in "):
+            opening, low, high, closing = re.match(r"in ([\[(])(\S+), (\S+?)([\])])", rule).groups()
+            ok = (value >= float(low) if opening == "[" else value > float(low)) and \
+                 (value <= float(high) if closing == "]" else value < float(high))
+        else:
+            op, bound = rule.split(" ")[:2]
+            ok = value >= float(bound) if op == ">=" else value > float(bound)
+        if not (ok and math.isfinite(value)):
+            raise ValueError(f"realism {factor}.{name} = {_fmt(value)}: must be {rule}")
 
 
 @dataclass(frozen=True)
@@ -68,6 +89,12 @@ class FTFactor:
     hysteresis: float = 0.03
     tare_force: float = 0.9
     tare_torque: float = 0.05
+
+    def __post_init__(self) -> None:
+        _check_ranges("ft", self, {
+            "noise_force": ">= 0 N", "noise_torque": ">= 0 N·m", "drift_force": ">= 0 N/s",
+            "drift_torque": ">= 0 N·m/s", "hysteresis": "in [0, 1] (of the episode's peak)",
+            "tare_force": ">= 0 N", "tare_torque": ">= 0 N·m"})
 
 
 OFFSCREEN_SIDE = 2048
@@ -130,11 +157,18 @@ class CameraFactor:
 
     def __post_init__(self) -> None:
         if self.render not in ("supersample", "vga"):
-            raise ValueError(f"CameraFactor.render = {self.render!r}; known: supersample, vga")
-        if self.supersample < 1:
-            raise ValueError(f"CameraFactor.supersample = {self.supersample}: must be >= 1")
+            raise ValueError(f"realism camera.render = {self.render!r}; known: supersample, vga")
+        # elevation < 90°: the camera looks at the socket from the front (sim/scene.py's look-at
+        # has no right axis straight down); > 0: from above the table
+        _check_ranges("camera", self, {
+            "distance": "> 0 m", "fovy": "in (0, 180) °", "frame_width": ">= 1 px", "frame_height": ">= 1 px",
+            "paper_image_size": ">= 1 px", "elevation": "in (0, 90) °", "read_noise": ">= 0 DN",
+            "shot_noise": ">= 0 DN² per DN", "exposure_spread": "in [0, 1] (of the gain)",
+            "offset_spread": ">= 0 DN", "flicker": "in [0, 1] (of the gain)", "latency_steps": ">= 0 steps",
+            "supersample": ">= 1"})
         if self.crop is not None and not 16 <= self.crop <= self.frame_height:
-            raise ValueError(f"CameraFactor.crop = {self.crop}: must be in [16, {self.frame_height}]")
+            raise ValueError(f"realism camera.crop = {self.crop}: must be in [16, {self.frame_height}] px "
+                             "(camera.frame_height)")
 
     def crop_px(self, image_size: int) -> int:
         """The side of the centre square cut from the VGA frame, native px."""
@@ -180,6 +214,13 @@ class ControllerFactor:
     stiction_force: float = 0.38
     stiction_torque: float = 0.02
 
+    def __post_init__(self) -> None:
+        _check_ranges("controller", self, {"tracking_low": "> 0 (× the target)", "stiction_force": ">= 0 N",
+                                           "stiction_torque": ">= 0 N·m"})
+        if not (self.tracking_high >= self.tracking_low and math.isfinite(self.tracking_high)):
+            raise ValueError(f"realism controller.tracking_high = {_fmt(self.tracking_high)}: must be >= "
+                             f"controller.tracking_low ({_fmt(self.tracking_low)})")
+
 
 @dataclass(frozen=True)
 class PartsFactor:
@@ -198,6 +239,13 @@ class PartsFactor:
     clearance_spread: float = 0.2
     placement_lateral: float = 0.3e-3
     placement_yaw: float = math.radians(0.3)
+
+    def __post_init__(self) -> None:
+        # ± a fraction: above 1, sim/env.py would draw a negative friction
+        _check_ranges("parts", self, {
+            "friction_spread": "in [0, 1] (of the spec's friction)",
+            "clearance_spread": "in [0, 1] (of the spec's clearance)",
+            "placement_lateral": ">= 0 m", "placement_yaw": ">= 0 rad"})
 
 
 @dataclass(frozen=True)
@@ -227,6 +275,11 @@ class OperatorFactor:
     lag_steps: int = 4
     tremor: float = 0.03
     tremor_hz: float = 7.0
+
+    def __post_init__(self) -> None:
+        _check_ranges("operator", self, {
+            "bias_lateral": ">= 0 m", "jitter_lateral": ">= 0 m", "bias_yaw": ">= 0 rad", "jitter_yaw": ">= 0 rad",
+            "lag_steps": ">= 0 steps", "tremor": "in [0, 1] (of full deflection)", "tremor_hz": ">= 0 Hz"})
 
 
 @dataclass(frozen=True)
@@ -343,8 +396,11 @@ def resolve_realism(spec: str | RealismProfile | None) -> RealismProfile:
             if not eq or field_name not in names:
                 raise ValueError(f"--realism {text!r}: {item!r}: expected {factor}.FIELD=VALUE, FIELD one of "
                                  f"{', '.join(names)}")
-            profile = profile.with_values(factor, **{field_name: _parse_value(value, text, item,
-                                                                              getattr(current, field_name))})
+            parsed = _parse_value(value, text, item, getattr(current, field_name))
+            try:
+                profile = profile.with_values(factor, **{field_name: parsed})
+            except ValueError as exc:  # out of its range: the factor's own line, after the flag's words
+                raise ValueError(f"--realism {text!r}: {exc}") from None
             continue
         if not eq or value not in ("on", "off"):
             raise ValueError(f"--realism {text!r}: {item!r}: expected FACTOR=on|off or FACTOR.FIELD=VALUE")
