@@ -70,6 +70,7 @@ def controller_factory(policy: str, setup: str = "positioning", residual: str | 
             return controller
 
         factory.image_size = loaded.config.image_size  # the camera size the policy was trained on
+        factory.inputs = loaded.config.inputs  # what it reads (data/inputs.py): `robot run` refuses the twin's alone
         factory.residual = residual_path
         return factory
     raise ValueError(f"--policy {policy!r}: not a known policy or an existing path; known: "

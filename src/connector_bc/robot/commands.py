@@ -173,6 +173,7 @@ def run(argv: list[str], prog: str) -> int:
     from connector_bc.connectors import load_connector
     from connector_bc.evaluation.controllers import controller_factory
     from connector_bc.evaluation.runner import pose_to_dict, random_start_poses, summarise
+    from connector_bc.data.inputs import ON_ROBOT, extra_dim
     from connector_bc.robot.runlog import EpisodeBuffer, RunLog
 
     if args.trials < 1:
@@ -183,6 +184,15 @@ def run(argv: list[str], prog: str) -> int:
         return 2
     spec = load_connector(args.connector)
     factory = controller_factory(args.policy, residual=args.residual)
+    twin_only = [name for name in getattr(factory, "inputs", ()) if not ON_ROBOT.get(name, True)]
+    if twin_only:
+        print(f"{prog}: --policy {args.policy}: the policy reads the {twin_only[0]} input (the true plug pose in the "
+              "socket frame), which only the twin has; a robot cannot run it (data/inputs.py)", file=sys.stderr)
+        return 2
+    if args.runtime == "onnx" and extra_dim(getattr(factory, "inputs", ())):
+        print(f"{prog}: --runtime onnx: --policy {args.policy} reads --inputs {','.join(factory.inputs)}; the ONNX "
+              "runtime feeds the wrench and image only: use --runtime torch", file=sys.stderr)
+        return 2
     controller = factory(spec)
     image_size = getattr(factory, "image_size", None) or args.camera.image_size
     residual = getattr(factory, "residual", None)
