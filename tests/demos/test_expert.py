@@ -120,3 +120,31 @@ def test_clean_labels_execute_as_human_like_2_and_store_the_action_before_tremor
     gap = np.abs(plain.data["action"] - clean.data["action"])
     # the 7 Hz tremor (0.03 of full scale) is on fx, fy only; the push and the tilts carry no noise
     assert 0.005 < gap[:, :2].mean() < 0.05 and gap[:, 2:5].max() < 1e-6
+
+
+def test_the_spiral_demonstrator_records_the_spirals_own_episodes(tmp_path, capsys):
+    """Issue 36: `collect --demonstrator spiral` records the spiral search itself, so its demos insert
+    at the spiral's rate: on the same poses of the tiny D, the same successes and the same lengths."""
+    import re
+
+    import connector_bc.demos.commands as cmd
+    from connector_bc.baselines import SpiralSearch
+    from connector_bc.connectors import load_connector
+    from connector_bc.data.store import DemoStore
+    from connector_bc.evaluation.runner import evaluate_controller
+
+    out = tmp_path / "spiral"
+    args = ["--connector", "D", "--demonstrator", "spiral", "--realism", "ideal", "--grid", "1,2,2", "--val", "1",
+            "--test", "1", "--image-size", "16", "--out", str(out)]
+    assert cmd.collect(args, prog="collect") == 0
+    attempts = int(re.search(r"\((\d+) attempts\)", capsys.readouterr().out).group(1))
+    store = DemoStore.open(out)
+    assert store.attrs["demonstrator"] == "spiral"
+    poses = store.start_poses()
+    planned = np.concatenate([poses["train"], poses["val"]])
+    summary = evaluate_controller(lambda spec: SpiralSearch(spec), load_connector("D"), "positioning", planned,
+                                  image_size=16, realism="ideal", progress=False)
+    spiral = summary["episodes"]
+    assert store.n_episodes == sum(e["success"] for e in spiral) >= 4  # the spiral inserts D nearly always
+    assert attempts == store.n_episodes + 3 * sum(not e["success"] for e in spiral)  # a miss is retried, in vain
+    assert sorted(store.episode_lengths) == sorted(e["steps"] for e in spiral if e["success"])

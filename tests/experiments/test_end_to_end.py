@@ -60,3 +60,25 @@ def test_two_cell_study_on_a_local_ray_instance(tmp_path):
     manifest = json.loads((tmp_path / "studies" / "sensor.json").read_text())
     assert manifest["complete"] and manifest["backend"].startswith("ray")
     assert {r["config"]["sensor"] for r in load_results(tmp_path).values()} == {"feedforward", "lstm"}
+
+
+@pytest.mark.slow
+def test_tiny_budget_study_pairs_every_row_and_teacher_on_fresh_poses(tmp_path):
+    """Issue 36: budget cells run in tiny; each BC row and each teacher of a seed run on the same
+    fresh poses, so the report pairs them (McNemar) and draws the perception curve."""
+    out, work = tmp_path / "study", tmp_path / "work"
+    rows = "reference,own motion,oracle exact"
+    assert main(["study", "budget", "--scale", "tiny", "--rows", rows, "--out", str(out), "--work", str(work)]) == 0
+    results = load_results(out)
+    bc = [r for r in results.values() if r["kind"] == "bc"]
+    teachers = [r for r in results.values() if r["kind"] == "demonstrator"]
+    assert sorted(r["config"].get("inputs", "wrench,image") for r in bc) == [
+        "wrench,image", "wrench,image,motion", "wrench,image,oracle"]
+    assert {r["config"]["data"]["demonstrator"] for r in teachers} == {
+        "human-like-2", "human-like-2-coarse-sight", "spiral", "human-like-2-clean-labels"}
+    poses = {tuple(tuple(sorted(e["start_pose"].items())) for e in r["eval"]["episodes"]) for r in [*bc, *teachers]}
+    assert len(poses) == 1 and all(r["config"].get("eval_poses") == "fresh" for r in bc)
+    page = (out / "report" / "budget.md").read_text()
+    assert "| D | own motion | motion | human-like-2 |" in page and "Wilson" in page
+    assert "(p " in page.split("| D | own motion |")[1].split("\n")[0]  # paired against the reference
+    assert (out / "report" / "budget_perception.png").is_file()

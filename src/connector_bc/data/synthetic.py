@@ -2,7 +2,8 @@
 
 Episodes have random lengths, a moving bright blob on a dark image, a smooth random wrench and
 actions in [-1, 1]; step values encode (episode, t) so tests can check which step a sample read:
-``time[t] = t * 0.05`` and ``privileged_pose[t, 0] = episode``.
+``time[t] = t * 0.05``, ``privileged_pose[t, 0] = episode`` and ``tcp_pose[t] = (0.1 mm, -0.2 mm,
+-0.1 mm, 0.5°) * t`` from the tip's start, so that an episode's own motion is known in closed form.
 """
 
 from __future__ import annotations
@@ -12,6 +13,9 @@ from pathlib import Path
 import numpy as np
 
 from connector_bc.data.store import DemoStore, EpisodeMeta
+
+SYNTHETIC_MOTION = np.array([1e-4, -2e-4, -1e-4, np.radians(0.5)])
+"""The synthetic tip's displacement per step (m, m, m, rad)."""
 
 
 def synthetic_episode(rng: np.random.Generator, steps: int, image_size: int, episode: int = 0) -> dict[str, np.ndarray]:
@@ -28,7 +32,9 @@ def synthetic_episode(rng: np.random.Generator, steps: int, image_size: int, epi
         "action": np.tanh(rng.normal(0, 1, (steps, 6))).astype(np.float32),
         "time": t * 0.05,
         "privileged_pose": np.column_stack([np.full(steps, episode), t, np.zeros(steps), np.zeros(steps)]).astype(np.float32),
+        "tcp_pose": (np.array([0.0, 0.0, 0.01, 0.0]) + np.outer(t, SYNTHETIC_MOTION)).astype(np.float32),
     }
+
 
 
 def write_synthetic_store(
@@ -40,6 +46,7 @@ def write_synthetic_store(
     steps: tuple[int, int] = (20, 40),
     seed: int = 0,
     attrs: dict | None = None,
+    tcp_pose: bool = True,
 ) -> DemoStore:
     """A valid store with ``n_train`` + ``n_val`` episodes of ``steps[0] <= T < steps[1]`` steps.
     ``attrs``: the store's attributes (default connector ``synthetic``, setup ``none``); e.g. a real
@@ -53,6 +60,8 @@ def write_synthetic_store(
     index = {"train": 0, "val": 0}
     for e, split in enumerate(splits):
         data = synthetic_episode(rng, int(rng.integers(*steps)), image_size, episode=e)
+        if not tcp_pose:  # as a writer from before the column existed: NaN in the store
+            del data["tcp_pose"]
         i = index[split]
         index[split] += 1
         meta = EpisodeMeta("synthetic", "none", "expert", split, i, tuple(poses[split][i]), seed=e)

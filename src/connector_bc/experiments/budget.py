@@ -74,3 +74,13 @@ TEACHERS: tuple[str, ...] = tuple(dict.fromkeys(r.demonstrator for r in BUDGET_R
 """Every row's demonstrator: each runs on both connectors' fresh poses (its own success)."""
 
 __all__ = ["CAR_DOOR_SPIRAL", "D_COARSE", "TEACHERS", "BUDGET_CONNECTORS", "BUDGET_ROWS", "BUDGET_TRIALS", "ORACLE_SIGMAS", "BudgetRow"]
+VERDICT_ROWS: dict[str, tuple[str, ...]] = {
+    "sight": ("oracle exact", "oracle 0.5mm/1deg", "oracle 1mm/2deg"),
+    "motion": ("own motion",),
+    "teacher": ("coarse-sight teacher", "coarse-sight teacher + motion", "spiral teacher", "spiral teacher + motion"),
+    "labels": ("clean labels",),
+}
+"""The rows whose difference from the reference answers each axis of the verdict."""
+NOT_BUILT = ("Not built in this round (issue 36 names them): the hindsight pose labels (an auxiliary head or an "
+             "estimator trained on the TCP pose relative to a demo's last pose) and the region-of-interest crop "
+             "of the VGA frame; the oracle rows bound what either could give.")

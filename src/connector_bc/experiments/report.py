@@ -666,6 +666,12 @@ def report_realism(manifest, results, paper, out: Path) -> StudyReport:
     return realism(manifest, results, paper, out)
 
 
+def report_budget(manifest, results, paper, out: Path) -> StudyReport:
+    from connector_bc.experiments.budget_report import report_budget as budget  # it builds on this module
+
+    return budget(manifest, results, paper, out)
+
+
 def report_calibration(manifest, results, paper, out: Path) -> StudyReport:
     return _xy_report(manifest, results, paper, out, "curve", manifest.get("title", "calibration"))
 
@@ -790,6 +796,7 @@ RENDERERS: dict[str, Callable[..., StudyReport]] = {
     "mse-vs-success": report_mse_vs_success,
     "policies": report_policies,
     "execution": report_execution,
+    "budget": report_budget,
 }
 
 

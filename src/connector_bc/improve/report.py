@@ -16,12 +16,11 @@ Nothing is re-run or re-computed from episodes: every number is one the chains w
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-
+from connector_bc.evaluation.stats import wilson  # re-exported: finetune/report.py and the tests read it here
 from connector_bc.improve.loop import aggregate_tables
 
 
@@ -42,16 +41,6 @@ def load_table(folder: Path, what: str) -> dict[str, Any]:
     if not path.is_file():
         raise FileNotFoundError(f"{path}: missing; {what} {folder} is not a finished improve chain")
     return json.loads(path.read_text())
-
-
-def wilson(successes: int, trials: int, z: float = 1.96) -> tuple[float, float]:
-    """The 95 % Wilson score interval of a binomial proportion."""
-    if trials == 0:
-        return (0.0, 1.0)
-    p = successes / trials
-    centre = (p + z * z / (2 * trials)) / (1 + z * z / trials)
-    half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / (1 + z * z / trials)
-    return (max(0.0, centre - half), min(1.0, centre + half))
 
 
 def _check_pairs(chains: list[dict[str, Any]], baselines: list[dict[str, Any]], cfg: ImproveReportConfig) -> None:

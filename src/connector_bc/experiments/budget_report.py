@@ -1,0 +1,193 @@
+"""The error budget's report page (issue 36, ``connector-bc study budget``): one row per
+(connector, budget row) with the teacher's own success beside BC's, every rate with its 95 %
+Wilson interval, each row against the reference by McNemar's exact test on the same fresh poses,
+the perception curve, and the points each axis moves.
+
+Rows pair pose by pose: every BC row and every teacher of one seed ran on the same fresh poses
+(seed 1000 + s), checked here before a paired test is made.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from connector_bc.evaluation.stats import mcnemar, wilson
+from connector_bc.experiments.budget import (BUDGET_ROWS, CAR_DOOR_SPIRAL, D_COARSE, NOT_BUILT, ORACLE_SIGMAS,
+                                             VERDICT_ROWS)
+from connector_bc.experiments.report import (BLUE, GREEN, Column, StudyReport, Table, _expected_seeds, _figure,
+                                             _num, _realism_note)
+
+PROBES_FILE = "probes/budget.json"
+"""Under the study folder: the webcam's precision from the feature probe of the reference runs
+(scripts/budget_probe.py), drawn beside the perception curve."""
+
+
+def _outcomes(results: Sequence[Mapping[str, Any]]) -> tuple[list[bool], list[tuple]]:
+    """Successes and start poses of the seeds' episodes, in seed order."""
+    episodes = [e for r in sorted(results, key=lambda r: r["seed"]) for e in r["eval"]["episodes"]]
+    return [bool(e["success"]) for e in episodes], [tuple(sorted(e["start_pose"].items())) for e in episodes]
+
+
+def _paired(a: Sequence[Mapping[str, Any]], b: Sequence[Mapping[str, Any]]):
+    """McNemar's test of two rows on their common seeds, or None where the poses differ."""
+    seeds = sorted({r["seed"] for r in a} & {r["seed"] for r in b})
+    if not seeds:
+        return None
+    (wins_a, poses_a), (wins_b, poses_b) = (_outcomes([r for r in rs if r["seed"] in seeds]) for rs in (a, b))
+    return mcnemar(wins_a, wins_b) if poses_a == poses_b else None
+
+
+def _rate(results: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    successes = sum(r["eval"]["successes"] for r in results)
+    trials = sum(r["eval"]["trials"] for r in results)
+    low, high = wilson(successes, trials)
+    return {"sr": 100.0 * successes / trials if trials else None, "lo": 100 * low, "hi": 100 * high,
+            "successes": successes, "trials": trials}
+
+
+def _fmt_rate(rate: Mapping[str, Any] | None) -> str:
+    if not rate or rate.get("sr") is None:
+        return "—"
+    return f"{rate['sr']:.1f} [{rate['lo']:.1f}, {rate['hi']:.1f}]"
+
+
+def _fmt_test(test) -> str:
+    return "—" if test is None else f"{test.delta_points:+.1f} (p {test.p_value:.2g})"
+
+
+def _failures(results: Sequence[Mapping[str, Any]]) -> str:
+    counts: dict[str, int] = {}
+    for r in results:
+        for name, n in r["eval"]["failures"].items():
+            counts[name] = counts.get(name, 0) + n
+    return ", ".join(f"{n} {name}" for name, n in sorted(counts.items(), key=lambda kv: -kv[1]) if n) or "none"
+
+
+def _collect(manifest: Mapping[str, Any], results: Mapping[str, Any]):
+    """(connector, row label) -> BC results, and (connector, demonstrator) -> teacher results."""
+    bc: dict[tuple[str, str], list] = {}
+    teachers: dict[tuple[str, str], list] = {}
+    for entry in manifest["entries"]:
+        role, r = entry["role"], results.get(entry["key"])
+        if r is None:
+            continue
+        if "teacher" in role:
+            teachers.setdefault((role["connector"], role["teacher"]), []).append(r)
+        else:
+            bc.setdefault((role["connector"], role["row"]), []).append(r)
+    return bc, teachers
+
+
+def budget_rows(manifest: Mapping[str, Any], results: Mapping[str, Any]) -> list[dict[str, Any]]:
+    bc, teachers = _collect(manifest, results)
+    connectors = list(dict.fromkeys(e["role"]["connector"] for e in manifest["entries"]))
+    rows = []
+    for connector in connectors:
+        reference = bc.get((connector, "reference"), [])
+        for row in BUDGET_ROWS:
+            mine = bc.get((connector, row.label))
+            if not mine:
+                continue
+            seeds = {r["seed"] for r in mine}
+            teacher = [r for r in teachers.get((connector, row.demonstrator), []) if r["seed"] in seeds]
+            short = [r for r in bc.get((connector, f"{row.label} k=1"), []) if r["seed"] in seeds]
+            steps = [e["steps"] for r in mine for e in r["eval"]["episodes"] if e["success"]]
+            demo = [r["eval"]["mean_steps_demonstrations"] for r in mine if r["eval"].get("mean_steps_demonstrations")]
+            rates = [100.0 * r["eval"]["success_rate"] for r in mine]
+            rows.append({
+                "connector": connector, "row": row.label, "axis": row.axis, "teacher_name": row.demonstrator,
+                "teacher": _rate(teacher) if teacher else None, "bc": _rate(mine),
+                "seed_rates": ", ".join(f"{v:.0f}" for v in rates),
+                "gap": _paired(mine, teacher) if teacher else None,
+                "vs_reference": _paired(mine, reference) if row.label != "reference" and reference else None,
+                "history_gain": _paired(mine, short) if short else None,
+                "t_ratio": (sum(steps) / len(steps)) / (sum(demo) / len(demo)) if steps and demo else None,
+                "failures": _failures(mine), "seeds": f"{len(mine)}/{_expected_seeds(manifest)}",
+            })
+    return rows
+
+
+def _table(rows: list[dict[str, Any]]) -> Table:
+    return Table([
+        Column("connector", "Connector"), Column("row", "Row"), Column("axis", "Axis"),
+        Column("teacher_name", "Teacher"), Column("teacher", "Teacher's own SR % [95 % CI]", _fmt_rate),
+        Column("bc", "BC SR % [95 % CI]", _fmt_rate), Column("seed_rates", "BC per seed %"),
+        Column("gap", "BC - teacher (p)", _fmt_test), Column("vs_reference", "vs reference (p)", _fmt_test),
+        Column("history_gain", "k = 10 - k = 1 (p)", _fmt_test), Column("t_ratio", "t_bc / t_demo", _num(2)),
+        Column("failures", "BC failures"), Column("seeds", "seeds"),
+    ], rows)  # fmt: skip
+
+
+def _probes(study_dir: Path) -> dict[str, Any]:
+    path = study_dir / PROBES_FILE
+    return json.loads(path.read_text()) if path.is_file() else {}
+
+
+def _perception_figure(rows: list[dict[str, Any]], probes: Mapping[str, Any], out: Path) -> Path | None:
+    """SR against the oracle's lateral σ (its yaw σ is twice it in degrees), one panel per
+    connector: the reference (camera only) as a dashed line, the webcam's probe RMSE as a dotted one."""
+    connectors = [c for c in dict.fromkeys(r["connector"] for r in rows)
+                  if any(r["connector"] == c and r["row"] in ORACLE_SIGMAS for r in rows)]
+    if not connectors:
+        return None
+
+    def draw(axes) -> None:
+        for ax, connector in zip(axes, connectors):
+            points = sorted((ORACLE_SIGMAS[r["row"]][0], r["bc"]) for r in rows
+                            if r["connector"] == connector and r["row"] in ORACLE_SIGMAS)
+            xs = [x for x, _ in points]
+            ax.errorbar(xs, [p["sr"] for _, p in points], yerr=[[p["sr"] - p["lo"] for _, p in points],
+                                                                [p["hi"] - p["sr"] for _, p in points]],
+                        color=BLUE, marker="o", capsize=3, label="BC + oracle pose (95 % CI)")
+            reference = next((r["bc"] for r in rows if r["connector"] == connector and r["row"] == "reference"), None)
+            if reference:
+                ax.axhline(reference["sr"], color=GREEN, linestyle="--", label=f"BC, camera only ({reference['sr']:.0f} %)")
+            probe = probes.get(connector)
+            if probe:
+                ax.axvline(probe["lateral_rmse_mm"], color="gray", linestyle=":",
+                           label=f"webcam probe RMSE ({probe['lateral_rmse_mm']:.2f} mm)")
+            ax.set_title(connector, fontsize=9)
+            ax.set_xlabel("oracle σ lateral (mm); yaw σ = 2 × it (deg)")
+            ax.set_ylim(0, 105)
+            ax.legend(fontsize=7, loc="lower left")
+        axes[0].set_ylabel("success rate (%)")
+
+    return _figure(out / "budget_perception", draw, (4.2 * len(connectors), 3.6), panels=len(connectors))
+
+
+def _axis_notes(rows: list[dict[str, Any]]) -> list[str]:
+    """How many points each axis moves BC against the reference, paired, per connector."""
+    notes = []
+    for connector in dict.fromkeys(r["connector"] for r in rows):
+        by_row = {r["row"]: r for r in rows if r["connector"] == connector}
+        parts = []
+        for axis, labels in VERDICT_ROWS.items():
+            found = [by_row[label] for label in labels if label in by_row and by_row[label]["vs_reference"]]
+            for row in found:
+                test = row["vs_reference"]
+                parts.append(f"{axis} ({row['row']}): {test.delta_points:+.1f} points, p {test.p_value:.2g}"
+                             + ("" if test.holds() else ", within noise"))
+        if parts:
+            notes.append(f"{connector}, each row against the reference on the same poses: " + "; ".join(parts) + ".")
+    return notes
+
+
+def report_budget(manifest, results, paper, out: Path) -> StudyReport:
+    rows = budget_rows(manifest, results)
+    probes = _probes(Path(out).parent)
+    figure = _perception_figure(rows, probes, Path(out))
+    notes = [_realism_note(manifest),
+             "Every row on fresh poses per seed (seed 1000 + s), its teacher on the same poses; SR pooled over "
+             "seeds with its 95 % Wilson interval. Differences are paired pose by pose (McNemar's exact test, p "
+             "two-sided); '—' where a pair did not run.",
+             "t_bc / t_demo: mean steps of BC's successful trials over the mean steps of its training demos.",
+             *_axis_notes(rows), CAR_DOOR_SPIRAL + ".", D_COARSE + ".", NOT_BUILT]
+    for connector, probe in probes.items():
+        notes.append(f"Webcam precision, {connector}: a ridge probe of the reference policy's vision features "
+                     f"reads dx {probe['dx_rmse_mm']:.2f} mm, dy {probe['dy_rmse_mm']:.2f} mm and yaw "
+                     f"{probe['dyaw_rmse_deg']:.2f}° RMSE (R² yaw {probe['dyaw_r2']:.2f}) on the validation demos "
+                     f"({probe['run']}).")
+    return StudyReport("budget", manifest["title"], dict(manifest), _table(rows), figure, notes, [])
