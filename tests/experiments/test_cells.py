@@ -43,6 +43,11 @@ def test_key_is_stable_and_depends_only_on_the_config():
     assert dataclasses.replace(cell, seed=1).key != cell.key
     assert dataclasses.replace(cell, trials=10).key != cell.key
     assert len({c.key for c in stage_cells("sensor")}) == len(stage_cells("sensor"))
+    # issue 39: numerics 1 (today's) is out of the key; a bump re-keys, and the config says it
+    assert cell.numerics == 1 and "numerics" not in cell.config()
+    bumped = dataclasses.replace(cell, numerics=2)
+    assert bumped.key != cell.key and bumped.config()["numerics"] == 2
+    assert cell_from_config(json.loads(json.dumps(bumped.config()))).key == bumped.key
 
 
 def test_defaults_are_resolved_so_explicit_and_implicit_configs_share_a_key():

@@ -130,7 +130,7 @@ def test_bad_seed_list_names_the_flag():
         TrainConfig(data=None, out=None, seeds="0,a").seed_list()
 
 
-def test_evaluate_sets_the_torch_threads_and_refuses_zero():
+def test_evaluate_sets_the_torch_threads_and_refuses_zero(capsys):
     import torch
 
     before = torch.get_num_threads()
@@ -139,8 +139,9 @@ def test_evaluate_sets_the_torch_threads_and_refuses_zero():
         assert torch.get_num_threads() == 1
     finally:
         torch.set_num_threads(before)
-    with pytest.raises(SystemExit, match="--threads = 0"):
-        main(["evaluate", "--policy", "blind", "--trials", "1", "--threads", "0"])
+    capsys.readouterr()
+    assert main(["evaluate", "--policy", "blind", "--trials", "1", "--threads", "0"]) == 2  # a user error (issue 39)
+    assert "--threads 0: must be >= 1" in capsys.readouterr().err
 
 
 def test_collect_takes_the_image_size_from_a_preset(tmp_path):

@@ -119,6 +119,7 @@ def make_expert(env: Any, seed: int, demonstrator: str | None = None):
 def _open_store(args: CollectArgs, planner_cfg, spec: Any, setup: str):
     from connector_bc.connectors import spec_attrs
     from connector_bc.data.store import DemoStore
+    from connector_bc.numerics import NUMERICS_VERSION
     from connector_bc.sim.realism import realism_attrs, realism_from_attrs, resolve_realism
     from connector_bc.demos.planner import PlannerConfig, plan_start_poses
 
@@ -150,7 +151,7 @@ def _open_store(args: CollectArgs, planner_cfg, spec: Any, setup: str):
         image_size=(args.image_size, args.image_size),
         attrs={"connector": spec.name, "setup": setup, "control_hz": 20, "teleop": args.teleop, "seed": args.seed,
                "demonstrator": args.demonstrator if args.teleop == "expert" else args.teleop,
-               **spec_attrs(spec), **realism_attrs(resolve_realism(args.realism))},
+               "numerics": NUMERICS_VERSION, **spec_attrs(spec), **realism_attrs(resolve_realism(args.realism))},
     )
     poses = plan_start_poses(spec, planner_cfg)
     store.set_start_poses(poses.as_dict(), planner_cfg.to_dict())

@@ -28,6 +28,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, ClassVar
 
+from connector_bc.numerics import NUMERICS_VERSION
 from connector_bc.demos.demonstrators import DEFAULT_DEMONSTRATOR, check_demonstrator
 from connector_bc.policy.latency import inference_latency
 from connector_bc.sim.realism import resolve_realism
@@ -260,6 +261,9 @@ class BCCell:
     """What the policy reads (train --inputs, data/inputs.py); left out of the key for the paper's."""
     oracle_noise: str = "0,0"
     """With the oracle input: its per-step σ, "mm,deg" (train --oracle-noise)."""
+    numerics: int = NUMERICS_VERSION
+    """The training numerics (connector_bc/numerics.py); left out of the key at 1, so today's cells keep
+    their keys and a bump re-keys new ones."""
     eval_poses: str = "stored"
     """stored: the dataset's J stored test poses (one set for every seed); fresh: ``trials`` poses
     drawn per seed from seed FRESH_SEED + seed (evaluate --seed), the poses of issues 16-18's fresh
@@ -267,7 +271,8 @@ class BCCell:
 
     NOT_IN_KEY: ClassVar[tuple[str, ...]] = ("latency_steps",)
     DEFAULT_OUT_OF_KEY: ClassVar[dict[str, Any]] = {"policy": "bc", "execution": "first", "inputs": "wrench,image",
-                                                    "oracle_noise": "0,0", "eval_poses": "stored"}
+                                                    "oracle_noise": "0,0", "eval_poses": "stored",
+                                                    "numerics": 1}
     """Fields left out of the key while they hold these values (the cells made before they existed)."""
 
     def config(self) -> dict[str, Any]:
@@ -503,7 +508,7 @@ def run_cell(cell: Cell, ctx: CellContext) -> dict[str, Any]:
     started = time.strftime("%Y-%m-%dT%H:%M:%S%z")
     body = cell.run(ctx)
     result = {"key": cell.key, "kind": cell.kind, "config": cell.config(), "seed": cell.seed, **body,
-              "host": _host(ctx.threads, ctx.device), "started": started,
+              "numerics": NUMERICS_VERSION, "host": _host(ctx.threads, ctx.device), "started": started,
               "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
     write_json_atomic(ctx.paths.result(cell.key), result)
     return result

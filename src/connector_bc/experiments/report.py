@@ -874,6 +874,21 @@ def images_note(manifest: Mapping[str, Any], results: Mapping[str, Any]) -> str:
             f"profile (sim/webcam.py): {'; '.join(parts)}. Stale, kept for the record.")
 
 
+def numerics_note(manifest: Mapping[str, Any], results: Mapping[str, Any]) -> str:
+    """A line when cells were trained under numerics other than today's ('' when not): their keys
+    stand for other arithmetic (connector_bc/numerics.py), so their numbers may not come back."""
+    from connector_bc.numerics import NUMERICS_VERSION, numerics_of
+
+    done = [results[e["key"]] for e in manifest["entries"] if e["key"] in results and results[e["key"]]["kind"] == "bc"]
+    versions = Counter(numerics_of(r) for r in done)
+    old = {v: n for v, n in versions.items() if v != NUMERICS_VERSION}
+    if not old:
+        return ""
+    parts = ", ".join(f"{n} under numerics {v}" for v, n in sorted(old.items()))
+    return (f"{sum(old.values())} of {len(done)} trained cells ran under other numerics than today's "
+            f"{NUMERICS_VERSION} ({parts}; connector_bc/numerics.py): a rerun may not give their numbers.")
+
+
 def write_report(out: Path, names: Sequence[str] | None = None, report_dir: Path | None = None) -> dict[str, Any]:
     """Render the studies of ``out`` (all with a manifest, or ``names``) into ``report_dir``
     (default ``out/report``): <study>.md/.csv/[.png/.pdf] and index.html. Returns the paths."""
@@ -894,7 +909,8 @@ def write_report(out: Path, names: Sequence[str] | None = None, report_dir: Path
     for name, manifest in manifests.items():
         rep = RENDERERS[name](manifest, results, paper, report_dir)
         rep.demonstrator_note = " ".join(filter(None, (demonstrator_note(manifest, results),
-                                                        images_note(manifest, results))))
+                                                        images_note(manifest, results),
+                                                        numerics_note(manifest, results))))
         (report_dir / f"{name}.md").write_text(_markdown(rep, paper))
         rep.table.write_csv(report_dir / f"{name}.csv")
         reports.append(rep)

@@ -19,6 +19,7 @@ import numpy as np
 import torch
 
 from connector_bc.interrupted import Interrupted
+from connector_bc.numerics import NUMERICS_VERSION
 from connector_bc.training.config import TrainConfig
 from connector_bc.training.state import load_state, save_state
 
@@ -73,6 +74,9 @@ def check_resume(out: Path, record: dict[str, Any], cfg, config, done_epochs: in
     if not saved_path.is_file():
         return
     saved = json.loads(saved_path.read_text())
+    if saved.get("numerics", NUMERICS_VERSION) != NUMERICS_VERSION:  # runs from before the field: today's
+        raise ResumeMismatch(f"{saved_path}: --resume under numerics {NUMERICS_VERSION}, but the run was trained "
+                             f"under numerics {saved['numerics']} (connector_bc/numerics.py); start a new --out")
     now_train = {k: str(v) for k, v in vars(cfg).items()}
     for key, value in saved["train"].items():
         if key not in RESUMABLE_CHANGES and key != "data" and now_train.get(key) != value:
@@ -242,7 +246,7 @@ def train_run(cfg: TrainConfig, seed: int, out: Path) -> dict[str, Any]:
     (out / DATASET_FILE).write_text(json.dumps(record, indent=2))
     (out / "train_config.json").write_text(json.dumps(
         {"train": {k: str(v) for k, v in vars(cfg).items()}, "policy": config.to_dict(), "seed": seed,
-         "device": str(device), "samples_train": len(train_set), "samples_val": len(val_set)}, indent=2))
+         "numerics": NUMERICS_VERSION, "device": str(device), "samples_train": len(train_set), "samples_val": len(val_set)}, indent=2))
 
     writer = SummaryWriter(str(out / "tensorboard"))
     n, bs = len(train_set), config.batch_size
