@@ -10,7 +10,7 @@ from connector_bc.experiments.cells import BCCell, CellTrainConfig, DatasetSpec,
 from connector_bc.experiments.scales import SCALES, get_scale
 from connector_bc.experiments.studies import STUDIES, bc_cell, car_door_108, car_door_300, stride_baseline
 
-CPU = SCALES["cpu"]
+CPU = SCALES["cpu"].with_overrides(eval_poses="stored")  # the golden keys are of the committed, stored-pose cells
 
 
 def stage_cells(name, scale=CPU, stage=0, state=None):
@@ -45,6 +45,9 @@ def test_key_is_stable_and_depends_only_on_the_config():
     assert len({c.key for c in stage_cells("sensor")}) == len(stage_cells("sensor"))
     # issue 39: numerics 1 (today's) is out of the key; a bump re-keys, and the config says it
     assert cell.numerics == 1 and "numerics" not in cell.config()
+    # issue 39: fresh test poses per seed (the default) re-key, and share the stored cell's training
+    fresh = bc_cell(SCALES["cpu"], car_door_108(CPU), 0, history=5, horizon=1)
+    assert fresh.eval_poses == "fresh" and fresh.key != cell.key and fresh.run_key == cell.key
     bumped = dataclasses.replace(cell, numerics=2)
     assert bumped.key != cell.key and bumped.config()["numerics"] == 2
     assert cell_from_config(json.loads(json.dumps(bumped.config()))).key == bumped.key
@@ -156,6 +159,6 @@ def test_backbones_override_runs_a_subset_and_says_so():
     assert [b.label for b in subset.backbone_rows()] == ["small_cnn / spatial_softmax", "small_cnn / flatten",
                                                          "small_cnn / gap", "squeezenet1_1 / 64px"]
     assert "not run: mobilenet_v3_small / 64px" in subset.reductions[-1]
-    assert {c.key for c in stage_cells("backbones", subset)} < {c.key for c in stage_cells("backbones")}
+    assert {c.key for c in stage_cells("backbones", subset)} < {c.key for c in stage_cells("backbones", cpu)}
     with pytest.raises(ValueError, match="foo not in the scale's Table I rows; known: small_cnn"):
         cpu.with_overrides(backbones=("foo",))

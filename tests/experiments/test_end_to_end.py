@@ -82,3 +82,29 @@ def test_tiny_budget_study_pairs_every_row_and_teacher_on_fresh_poses(tmp_path):
     assert "| D | own motion | motion | human-like-2 |" in page and "Wilson" in page
     assert "(p " in page.split("| D | own motion |")[1].split("\n")[0]  # paired against the reference
     assert (out / "report" / "budget_perception.png").is_file()
+
+
+@pytest.mark.slow
+def test_tiny_two_rows_two_seeds_test_on_fresh_poses_per_seed_paired_across_rows(tmp_path):
+    """Issue 39: a study's test poses are drawn per seed, disjoint across seeds and from the
+    dataset's own poses, shared by every row of a seed; the report prints the Wilson intervals and
+    the paired verdict."""
+    from connector_bc.data.store import DemoStore
+
+    out, work = tmp_path / "study", tmp_path / "work"
+    assert main(["study", "sensor", "--scale", "tiny", "--seeds", "0,1", "--out", str(out), "--work", str(work)]) == 0
+    results = list(load_results(out).values())
+    assert len(results) == 4 and all(r["config"]["eval_poses"] == "fresh" for r in results)
+    poses = {}
+    for r in results:
+        poses.setdefault(r["seed"], set()).add(tuple(tuple(sorted(e["start_pose"].items())) for e in r["eval"]["episodes"]))
+    assert all(len(sets) == 1 for sets in poses.values())  # shared across the rows of a seed
+    seed0, seed1 = (set(next(iter(poses[s]))) for s in (0, 1))
+    assert not seed0 & seed1  # disjoint across seeds
+    store = DemoStore.open(next((work / "datasets").glob("*.zarr")))
+    stored = {tuple(sorted(zip(("dx_mm", "dy_mm", "dz_mm", "dyaw_deg"), p))) for split in store.start_poses().values()
+              for p in (split * [1e3, 1e3, 1e3, 57.29577951308232]).tolist()}
+    assert not (seed0 | seed1) & stored  # none of the dataset's training, validation or stored test poses
+    page = (out / "report" / "sensor.md").read_text()
+    assert "95 % CI (pooled)" in page and "Paired verdict, the best two rows on fresh poses per seed" in page
+    assert "test poses: fresh per seed" in page

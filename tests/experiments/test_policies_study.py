@@ -104,10 +104,10 @@ def test_the_execution_study_evaluates_each_seed_model_in_every_mode(tmp_path, f
     assert first.key == bc_cell(hardware, car_door_108(hardware), 0, history=10, horizon=10).key
     for mode in ("n:2", "n:5", "ensemble"):
         cell = cells[("car_door", mode, 0)]
-        assert cell.key != first.key and cell.run_key == first.key  # its own result, the same training
-        assert cell_from_config(cell.config()).run_key == first.key
+        assert cell.key != first.key and cell.run_key == first.run_key  # its own result, the same training
+        assert cell_from_config(cell.config()).run_key == first.run_key
     assert cells[("car_door", "ensemble", 0)].execution == "ensemble:0.01"
-    assert cells[("D", "n:5", 1)].run_key == cells[("D", "first", 1)].key != cells[("D", "n:5", 0)].run_key
+    assert cells[("D", "n:5", 1)].run_key == cells[("D", "first", 1)].run_key != cells[("D", "n:5", 0)].run_key
     # the dry run prices one training per seed and connector, and evaluations for the other modes
     timed = [TimedCell(100.0, 60.0 + 0.5 * 100.0, _cell_family(first), "x"),
              TimedCell(200.0, 60.0 + 0.5 * 200.0, _cell_family(first), "y")]

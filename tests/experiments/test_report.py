@@ -51,8 +51,9 @@ def test_every_study_gets_markdown_csv_and_figures(study_dir):
         for ext in ("png", "pdf"):
             assert (report / f"{name}.{ext}").stat().st_size > 1000, (name, ext)
     sensor = (report / "sensor.md").read_text()
-    assert "| Model | μ_SR | σ_SR | MSE | n_θ | seeds | paper μ_SR |" in sensor
-    assert "| LSTM | 70.0 |" in sensor and "| 80.0 | 5.43 | 0.0333 | 14,955,100 |" in sensor
+    assert "| Model | μ_SR | σ_SR | 95 % CI (pooled) | MSE | n_θ | seeds | paper μ_SR |" in sensor
+    assert "Paired verdict, the best two rows on" in sensor  # issue 39: McNemar on the shared poses
+    assert "| LSTM | 70.0 |" in sensor and "| 80.0 | 5.43 |" in sensor
     assert "scale `cpu`" in sensor and "reductions from the paper's protocol" in sensor and "96 x 96 px" in sensor
     assert "Command: `connector-bc study paper`" in sensor
     rows = list(csv.DictReader(open(report / "history-horizon.csv")))

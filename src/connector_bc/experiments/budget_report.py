@@ -14,30 +14,15 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from connector_bc.evaluation.stats import mcnemar, wilson
+from connector_bc.evaluation.stats import wilson
 from connector_bc.experiments.budget import (BUDGET_ROWS, CAR_DOOR_SPIRAL, D_COARSE, NOT_BUILT, ORACLE_SIGMAS,
                                              VERDICT_ROWS)
 from connector_bc.experiments.report import (BLUE, GREEN, Column, StudyReport, Table, _expected_seeds, _figure,
-                                             _num, _realism_note)
+                                             _num, _realism_note, paired_test)
 
 PROBES_FILE = "probes/budget.json"
 """Under the study folder: the webcam's precision from the feature probe of the reference runs
 (scripts/budget_probe.py), drawn beside the perception curve."""
-
-
-def _outcomes(results: Sequence[Mapping[str, Any]]) -> tuple[list[bool], list[tuple]]:
-    """Successes and start poses of the seeds' episodes, in seed order."""
-    episodes = [e for r in sorted(results, key=lambda r: r["seed"]) for e in r["eval"]["episodes"]]
-    return [bool(e["success"]) for e in episodes], [tuple(sorted(e["start_pose"].items())) for e in episodes]
-
-
-def _paired(a: Sequence[Mapping[str, Any]], b: Sequence[Mapping[str, Any]]):
-    """McNemar's test of two rows on their common seeds, or None where the poses differ."""
-    seeds = sorted({r["seed"] for r in a} & {r["seed"] for r in b})
-    if not seeds:
-        return None
-    (wins_a, poses_a), (wins_b, poses_b) = (_outcomes([r for r in rs if r["seed"] in seeds]) for rs in (a, b))
-    return mcnemar(wins_a, wins_b) if poses_a == poses_b else None
 
 
 def _rate(results: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
@@ -101,9 +86,9 @@ def budget_rows(manifest: Mapping[str, Any], results: Mapping[str, Any]) -> list
                 "connector": connector, "row": row.label, "axis": row.axis, "teacher_name": row.demonstrator,
                 "teacher": _rate(teacher) if teacher else None, "bc": _rate(mine),
                 "seed_rates": ", ".join(f"{v:.0f}" for v in rates),
-                "gap": _paired(mine, teacher) if teacher else None,
-                "vs_reference": _paired(mine, reference) if row.label != "reference" and reference else None,
-                "history_gain": _paired(mine, short) if short else None,
+                "gap": paired_test(mine, teacher) if teacher else None,
+                "vs_reference": paired_test(mine, reference) if row.label != "reference" and reference else None,
+                "history_gain": paired_test(mine, short) if short else None,
                 "t_ratio": (sum(steps) / len(steps)) / (sum(demo) / len(demo)) if steps and demo else None,
                 "failures": _failures(mine), "seeds": f"{len(mine)}/{_expected_seeds(manifest)}",
             })

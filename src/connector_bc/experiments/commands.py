@@ -12,7 +12,8 @@ from typing import Literal
 import tyro
 
 _USAGE = """usage: {prog} NAME[,NAME...] --out DIR [--scale cpu|paper|tiny] [--seeds 0,1,2] [--trials 30]
-                 [--realism ideal|hardware[:FACTOR=on|off,...]] [--rows PATTERNS] [--work DIR]
+                 [--realism ideal|hardware[:FACTOR=on|off,...]] [--eval-poses fresh|stored]
+                 [--rows PATTERNS] [--work DIR]
                  [--backend local|ray] [--address HOST:PORT] [--workers N] [--threads T] [--dry-run]
        {prog} report DIR
 
@@ -53,6 +54,10 @@ class StudyArgs:
     realism: str | None = None
     """The twin's realism profile for every cell (sim/realism.py): ideal (default) | hardware, with
     --realism.FACTOR on|off. Use a separate --out per profile: the report tables are per study."""
+    eval_poses: Literal["fresh", "stored"] = "fresh"
+    """fresh: J test poses per seed from their own stream (seed 1000 + s), shared by the rows of a
+    seed; stored: the dataset's J stored poses for every seed (the mode of the committed cells, to
+    re-read them)."""
     random_init: bool = False
     """paper scale: random-init backbones instead of pretrained weights (printed as a reduction)."""
     backbones: str | None = None
@@ -135,7 +140,7 @@ def run(argv: list[str], prog: str, name: str) -> int:
     try:
         scale = get_scale(args.scale).with_overrides(seeds=_seeds(args.seeds), trials=args.trials,
                                                      random_init=args.random_init, realism=args.realism,
-                                                     backbones=_names(args.backbones))
+                                                     backbones=_names(args.backbones), eval_poses=args.eval_poses)
         studies = resolve_studies(name)
     except ValueError as exc:
         print(f"{prog}: {exc}", file=sys.stderr)

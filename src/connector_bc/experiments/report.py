@@ -43,6 +43,10 @@ def _num(digits: int) -> Callable[[Any], str]:
     return lambda v: "—" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.{digits}f}"
 
 
+def _interval(v: Any) -> str:
+    return "—" if v is None else f"{v[0]:.1f}–{v[1]:.1f}"
+
+
 def _int(v: Any) -> str:
     return "—" if v is None else f"{int(v):,}"
 
@@ -181,7 +185,7 @@ def _row_study(manifest, results, paper_table, order: Sequence[str] | None, row_
         rows_ = paper_table["rows"] if paper_table else {}
         p = rows_.get(name) or rows_.get(str(name).split(" / ")[0], {})  # "resnet18 / 64px" is Table I's ResNet18
         rows.append({"model": label_of(name) if label_of else name, "key": name, "seeds": _seeds(s, expected),
-                     **{k: s.get(k) for k in ("mu_sr", "sigma_sr", "mse", "n_params", "t_inf_max_ms",
+                     **{k: s.get(k) for k in ("mu_sr", "sigma_sr", "ci95", "mse", "n_params", "t_inf_max_ms",
                                               "latency_device", "seconds_per_epoch", "seconds_per_cell")},
                      "best_epochs": ", ".join(map(str, s.get("best_epochs") or [])) or None,
                      "n_params_m": None if s.get("n_params") is None else s["n_params"] / 1e6,
@@ -203,6 +207,7 @@ def report_backbones(manifest, results, paper, out: Path) -> StudyReport:
     rows = [r for r in rows if r["mu_sr"] is not None]
     table = Table([
         Column("model", "Model"), Column("mu_sr", "μ_SR", _num(1)), Column("sigma_sr", "σ_SR", _num(2)),
+        Column("ci95", "95 % CI (pooled)", _interval),
         Column("mse", "MSE", _num(4)), Column("n_params_m", "n_θ (M)", _num(3)),
         Column("t_inf_max_ms", "t_inf,max (ms)", _num(2)), Column("seconds_per_epoch", "train s / epoch", _num(0)),
         Column("seconds_per_cell", "s / cell", _num(0)), Column("best_epochs", "selected epoch per seed", _text),
@@ -224,6 +229,7 @@ def report_backbones(manifest, results, paper, out: Path) -> StudyReport:
     coverage = f"Not run (no finished cell): {', '.join(not_run)}." if not_run else ""
     if coverage:
         notes.append(coverage)
+    notes += [n for n in (paired_note(manifest, results),) if n]
     claims = [_claim_cnn_transformer(paper, summaries)]
     return StudyReport("backbones", manifest["title"], manifest, table, None, notes, claims, coverage_note=coverage)
 
@@ -328,6 +334,7 @@ def _claim_horizon(paper, points) -> Claim:
 def _component_table(paper_table) -> Table:
     return Table([
         Column("model", "Model"), Column("mu_sr", "μ_SR", _num(1)), Column("sigma_sr", "σ_SR", _num(2)),
+        Column("ci95", "95 % CI (pooled)", _interval),
         Column("mse", "MSE", _num(4)), Column("n_params", "n_θ", _int), Column("seeds", "seeds"),
         Column("paper_mu_sr", "paper μ_SR", _num(1)), Column("paper_sigma_sr", "paper σ_SR", _num(2)),
         Column("paper_mse", "paper MSE", _num(4)), Column("paper_n_params", "paper n_θ", _int),
@@ -362,6 +369,39 @@ def _claim_best(paper, cid: str, summaries, margin: float, expected: int = 1) ->
                   f"{' (a tie: within it)' if verdict == 'tie' else ''}{extra}.")
 
 
+def paired_outcomes(results: Sequence[Mapping[str, Any]]) -> tuple[list[bool], list[tuple]]:
+    """Successes and start poses of the seeds' episodes, in seed order (for a paired test)."""
+    episodes = [e for r in sorted(results, key=lambda r: r["seed"]) for e in r["eval"]["episodes"]]
+    return [bool(e["success"]) for e in episodes], [tuple(sorted(e["start_pose"].items())) for e in episodes]
+
+
+def paired_test(a: Sequence[Mapping[str, Any]], b: Sequence[Mapping[str, Any]]):
+    """McNemar's exact test of two rows on their common seeds (evaluation/stats.py), or None where
+    they share no seed or their poses differ."""
+    from connector_bc.evaluation.stats import mcnemar
+
+    seeds = sorted({r["seed"] for r in a} & {r["seed"] for r in b})
+    if not seeds:
+        return None
+    (wins_a, poses_a), (wins_b, poses_b) = (paired_outcomes([r for r in rs if r["seed"] in seeds]) for rs in (a, b))
+    return mcnemar(wins_a, wins_b) if poses_a == poses_b else None
+
+
+def paired_note(manifest: Mapping[str, Any], results: Mapping[str, Any], by: str = "row") -> str:
+    """The best two rows by pooled success, compared pose by pose (issue 39's paired verdict)."""
+    groups = {name: rs for (name,), rs in group_results(manifest["entries"], results, (by,)).items() if rs}
+    if len(groups) < 2:
+        return ""
+    rate = lambda rs: sum(r["eval"]["successes"] for r in rs) / max(1, sum(r["eval"]["trials"] for r in rs))  # noqa: E731
+    first, second = sorted(groups, key=lambda n: -rate(groups[n]))[:2]
+    test = paired_test(groups[first], groups[second])
+    if test is None:
+        return f"Paired verdict: {first} and {second} ran on different poses; no paired test."
+    fresh = all(r["config"].get("eval_poses") == "fresh" for r in groups[first] + groups[second])
+    poses = "fresh poses per seed" if fresh else "the stored poses, one set repeated for every seed"
+    return f"Paired verdict, the best two rows on {poses}: {test.verdict(str(first), str(second))}."
+
+
 def _report_component(name: str, table_key: str, claim_id: str, margin: float):
     """Tables II and III: one row per sensor backbone / action head, and the "feedforward is best" claim."""
 
@@ -372,7 +412,9 @@ def _report_component(name: str, table_key: str, claim_id: str, margin: float):
         table = _component_table(paper_table)
         table.rows = rows
         claims = [_claim_best(paper, claim_id, summaries, margin, _expected_seeds(manifest))]
-        return StudyReport(name, manifest["title"], manifest, table, None, [], claims)
+        notes = ["95 % CI: the Wilson interval of the seeds' pooled successes."]
+        notes += [n for n in (paired_note(manifest, results),) if n]
+        return StudyReport(name, manifest["title"], manifest, table, None, notes, claims)
 
     return report
 

@@ -95,6 +95,11 @@ class Scale:
     """Ray resources per cell."""
     realism: str = "ideal"
     """The twin's realism profile for every cell (sim/realism.py); part of each dataset's key."""
+    eval_poses: str = "fresh"
+    """fresh: each seed's J test poses drawn from their own stream (seed FRESH_SEED + s, experiments/
+    cells.py), shared by every row of that seed, so rows pair within a seed and seeds add poses;
+    stored: the dataset's J stored test poses, one set for every seed and row (the mode every cell
+    before issue 39 ran in, kept to re-read them)."""
     reductions: tuple[str, ...] = field(default=())
     """How this scale departs from the paper's protocol, one line each."""
 
@@ -103,7 +108,7 @@ class Scale:
 
     def with_overrides(self, *, seeds: tuple[int, ...] | None = None, trials: int | None = None,
                        random_init: bool = False, realism: str | None = None,
-                       backbones: tuple[str, ...] | None = None) -> Scale:
+                       backbones: tuple[str, ...] | None = None, eval_poses: str | None = None) -> Scale:
         """The scale with the command line's --seeds / --trials / --random-init / --backbones; each
         departure from the paper is added to ``reductions``."""
         changes: dict = {}
@@ -129,6 +134,10 @@ class Scale:
             from connector_bc.sim.realism import resolve_realism
 
             changes["realism"] = resolve_realism(realism).spec  # the twin, not a departure from the paper
+        if eval_poses is not None:
+            if eval_poses not in ("fresh", "stored"):
+                raise ValueError(f"--eval-poses {eval_poses!r}: expected fresh or stored")
+            changes["eval_poses"] = eval_poses  # how it is tested, said in the header
         if random_init and self.pretrained is not None:
             changes["pretrained"] = None
             notes.append("randomly initialised backbones instead of pretrained weights")
@@ -145,7 +154,10 @@ class Scale:
         init = f"pretrained {self.pretrained}" if self.pretrained else "random init"
         lines = [f"scale `{self.name}`: preset {self.preset}, {self.image_size} px, vision {vision} ({init}), "
                  f"seeds {','.join(map(str, self.seeds))}, J = {self.trials} test trials per cell, epochs "
-                 f"{self.epochs}, checkpoint selection by {self.select_by}, realism profile {self.realism}"]
+                 f"{self.epochs}, checkpoint selection by {self.select_by}, realism profile {self.realism}",
+                 "test poses: " + ("fresh per seed (seed 1000 + s), shared by every row of a seed"
+                                   if self.eval_poses == "fresh" else
+                                   "the dataset's stored poses, one set for every seed and row")]
         if self.reductions:
             lines += ["reductions from the paper's protocol:"] + [f"- {r}" for r in self.reductions]
         else:

@@ -118,6 +118,7 @@ def bc_cell(scale: Scale, data: DatasetSpec, seed: int, *, vision: str | None = 
         sensor=sensor or preset.sensor.name, head=head or preset.head.name,
         history=history or preset.history, horizon=horizon or preset.horizon, epochs=scale.epochs,
         max_demos=max_demos, select_by=scale.select_by, latency_steps=scale.latency_steps,
+        eval_poses=scale.eval_poses,
     )  # fmt: skip
 
 
@@ -137,6 +138,14 @@ def stride_baseline(data: DatasetSpec, trials: int) -> BaselineCell:
 # --- summaries shared by the stages and the report ---------------------------------------------
 
 
+def _pooled_interval(results: Sequence[Mapping[str, Any]]) -> tuple[float, float]:
+    """The 95 % Wilson interval (percent) of the seeds' pooled successes over their pooled trials."""
+    from connector_bc.evaluation.stats import wilson
+
+    low, high = wilson(sum(r["eval"]["successes"] for r in results), sum(r["eval"]["trials"] for r in results))
+    return (100.0 * low, 100.0 * high)
+
+
 def summarize(results: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
     """Per-group numbers over seeds, success rates in percent: mu/sigma (sample std) as the paper,
     min/median/max (Fig. 4), the lowest validation MSE across seeds (Table I), the parameter count,
@@ -152,6 +161,7 @@ def summarize(results: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
         "mu_sr": float(rates.mean()), "sigma_sr": float(rates.std(ddof=1)) if len(rates) > 1 else 0.0,
         "min_sr": float(rates.min()), "median_sr": float(np.median(rates)), "max_sr": float(rates.max()),
         "successes": sum(r["eval"]["successes"] for r in results), "trials": sum(r["eval"]["trials"] for r in results),
+        "ci95": _pooled_interval(results),
         "mean_steps_bc": float(np.mean(steps)) if steps else None,
         "mean_steps_demos": float(np.mean(demo)) if demo else None,
     }  # fmt: skip
@@ -565,7 +575,10 @@ def _timed_cells(paths: Paths) -> list[TimedCell]:
             family = None if cost is None else _model_family(
                 config.get("policy", "bc"), config["vision"], int(config["data"]["image_size"]))
             run = _run_key(result, path.stem)
-            timed.append(TimedCell(cost, float(result["timing"]["total_s"]), family, run, run != path.stem))
+            # an execution mode evaluates a run that its first-mode cell trained (fresh or stored
+            # poses alike train their own: the run key leaves the test poses out)
+            shares = config.get("execution", "first") != "first"
+            timed.append(TimedCell(cost, float(result["timing"]["total_s"]), family, run, shares))
         except (KeyError, TypeError, ValueError):  # a result of an older format: no cost to learn from
             continue
     return timed
