@@ -55,6 +55,7 @@ def quickstart(argv: list[str], prog: str) -> int:
     from connector_bc.evaluation.report import console, print_run_table
     from connector_bc.evaluation.runs import evaluate_runs
     from connector_bc.policy.presets import get_preset
+    from connector_bc.provenance import provenance
 
     out = console()
     from connector_bc.sim.realism import resolve_realism
@@ -80,8 +81,11 @@ def quickstart(argv: list[str], prog: str) -> int:
         return rc
     out.rule(f"3/3 evaluate: {args.trials} unseen start poses")
     result = evaluate_runs(run, args.trials, video_dir=videos)
+    result["provenance"] = provenance(["connector-bc", "quickstart", *argv])
     (args.out / "result.json").write_text(json.dumps(result, indent=2))
     print_run_table(result, f"car_door, cpu preset, seed {args.seed}, realism {realism}: {args.trials} unseen trials")
+    out.print("One seed on 30 poses spreads by about ±15 points (the 95 % CI column): a difference of a few "
+              "points between two runs is no difference.")
     minutes = (time.perf_counter() - start) / 60
     out.print(f"done in {minutes:.1f} min. Loss curve: {run / 'loss_curve.png'}; TensorBoard: "
               f"tensorboard --logdir {run / 'tensorboard'}; videos: {videos}/ (every failure and one success); "

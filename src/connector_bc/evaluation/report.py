@@ -8,6 +8,7 @@ from rich.console import Console
 from rich.table import Table
 
 from connector_bc.evaluation.runner import ENV_FAILURES, FAILURE_MODES
+from connector_bc.evaluation.stats import wilson
 
 
 def failure_columns(rows: list[dict[str, Any]]) -> list[str]:
@@ -50,12 +51,13 @@ def print_run_table(result: dict[str, Any], title: str) -> None:
     """Per-seed rows and the paper's mu_SR / sigma_SR over seeds."""
     table = Table(title=title)
     modes = failure_columns([*result.get("per_seed", []), result] if "failures" in result else result.get("per_seed", []))
-    for col in ("run", "success", "SR %", "mean steps (succ.)", "t_bc / t_demo", *modes):
+    for col in ("run", "success", "SR %", "95 % CI", "mean steps (succ.)", "t_bc / t_demo", *modes):
         table.add_column(col, justify="right" if col != "run" else "left")
 
     def row(name: str, r: dict[str, Any], rate: str) -> None:
         steps, ratio = r.get("mean_steps_success"), r.get("time_ratio_vs_demonstrations")
-        table.add_row(name, f"{r['successes']}/{r['trials']}", rate,
+        low, high = wilson(r["successes"], r["trials"])  # pooled over the seeds on the mean's row
+        table.add_row(name, f"{r['successes']}/{r['trials']}", rate, f"{100 * low:.1f}–{100 * high:.1f}",
                       "-" if steps is None else f"{steps:.1f}", "-" if ratio is None else f"{ratio:.3f}",
                       *(str(r["failures"].get(m, 0)) for m in modes))
 
