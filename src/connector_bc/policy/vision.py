@@ -63,6 +63,8 @@ class VisionSpec:
     the classifier is replaced by global average pooling instead of Identity."""
     in_table1: bool = True
     """One of the paper's 25 Table I backbones (False: the CPU subset's small models, issue 15)."""
+    weights: tuple[str, ...] = ()
+    """A custom backbone's own pretrained weights (``pretrained`` values), where it has any."""
 
 
 @dataclass
@@ -80,8 +82,11 @@ class VisionConfig:
     in the last convs keeps a finer map for the readout (the module docstring)."""
     readout: Readout = "spatial_softmax"
     """small_cnn only: spatial_softmax | flatten | gap."""
+    stem_init: Literal["reinit", "rgb_mean"] = "reinit"
+    """efficientnet_lite0: the first conv for k grayscale frames, re-initialised (the paper) or the
+    pretrained RGB filters' mean over k, scaled by 3 / k (policy/lite0.py)."""
 
-    OPTIONAL_KEYS: ClassVar[tuple[str, ...]] = ("strides",)
+    OPTIONAL_KEYS: ClassVar[tuple[str, ...]] = ("strides", "stem_init")
     """Keys a checkpoint written before they existed may lack (policy/checkpoint.py)."""
 
     def __post_init__(self) -> None:
@@ -95,8 +100,11 @@ class VisionConfig:
             self.strides = tuple(int(s) for s in self.strides)
             if len(self.strides) != len(self.channels) or not set(self.strides) <= {1, 2}:
                 raise ValueError(f"strides must give 1 or 2 for each of the {len(self.channels)} convs, got {self.strides}")
-        if self.pretrained is not None and spec.kind == "custom":
-            raise ValueError(f"{self.name!r} has no pretrained weights; set pretrained=None")
+        if self.pretrained is not None and spec.kind == "custom" and self.pretrained not in spec.weights:
+            raise ValueError(f"{self.name!r} has no pretrained weights {self.pretrained!r}; "
+                             + (f"known: {', '.join(spec.weights)}" if spec.weights else "set pretrained=None"))
+        if self.stem_init not in ("reinit", "rgb_mean"):
+            raise ValueError(f"unknown stem_init {self.stem_init!r}; known: reinit, rgb_mean")
 
 
 def _build_torchvision(cfg: VisionConfig, frames: int, image_size: int) -> VisionBackbone:
@@ -105,6 +113,10 @@ def _build_torchvision(cfg: VisionConfig, frames: int, image_size: int) -> Visio
 
 def _build_small_cnn(cfg: VisionConfig, frames: int, image_size: int) -> VisionBackbone:
     return SmallCNN(frames, cfg.channels, cfg.readout, image_size, cfg.strides)
+
+
+def _build_lite0(cfg: VisionConfig, frames: int, image_size: int) -> VisionBackbone:
+    return Lite0Backbone(cfg, frames)
 
 
 _REGNET = dict(stem="stem.0", classifier="fc")
@@ -135,6 +147,8 @@ VISION_BACKBONES: dict[str, VisionSpec] = {
     "r2plus1d_18": VisionSpec("video", **_VIDEO_RESNET),
     "swin3d_t": VisionSpec("video", stem="patch_embed.proj", classifier="head"),
     "small_cnn": VisionSpec("custom", build=_build_small_cnn),
+    # Not in the paper's Table I: the one ImageNet checkpoint that installs offline (issue 38)
+    "efficientnet_lite0": VisionSpec("custom", build=_build_lite0, in_table1=False, weights=("IMAGENET",)),
     # The CPU Table I subset (issue 15): the lowest-FLOP torchvision classifiers of other families.
     "mobilenet_v3_small": VisionSpec("image", stem="features.0.0", classifier="classifier.3", in_table1=False),
     "shufflenet_v2_x0_5": VisionSpec("image", stem="conv1.0", classifier="fc", in_table1=False),
@@ -275,6 +289,26 @@ class TorchvisionBackbone(VisionBackbone):
         # images: (B, k, H, W) -> video models see (B, 1, T=k, H, W)
         x = images.unsqueeze(1) if self.video else images
         return self.net(x)  # (B, F)
+
+
+class Lite0Backbone(VisionBackbone):
+    """timm's EfficientNet-Lite0, ImageNet weights from their PyPI package (policy/lite0.py), the
+    classifier removed: global-average-pooled 1280 features."""
+
+    def __init__(self, cfg: VisionConfig, frames: int) -> None:
+        super().__init__()
+        import timm
+
+        from connector_bc.policy.lite0 import adapt_lite0_stem, pretrained_lite0
+
+        net = pretrained_lite0() if cfg.pretrained else timm.create_model("efficientnet_lite0", pretrained=False)
+        adapt_lite0_stem(net, frames, cfg.stem_init if cfg.pretrained else "reinit")
+        net.reset_classifier(0)
+        self.out_features = net.num_features
+        self.net = net
+
+    def forward(self, images: torch.Tensor) -> torch.Tensor:
+        return self.net(images)  # (B, k, H, W) -> (B, 1280)
 
 
 # --------------------------------------------------------------------------- small CNN

@@ -31,7 +31,14 @@ class TrainConfig:
     """--policy act only: stacked (the k frames as channels of the vision backbone, default) or
     per_frame (ACT's: the small_cnn conv stack per frame, one token per feature-map cell)."""
     vision: str | None = None
-    """Override the vision backbone (a torchvision name or small_cnn)."""
+    """Override the vision backbone (a torchvision name, small_cnn or efficientnet_lite0)."""
+    pretrained: str | None = None
+    """ImageNet weights of the vision backbone: a torchvision Weights member (DEFAULT, IMAGENET1K_V1,
+    ...) read from the torch cache, never downloaded; IMAGENET for efficientnet_lite0 (its PyPI
+    package's checkpoint). Default: the preset's (random init)."""
+    stem_init: Literal["reinit", "rgb_mean"] | None = None
+    """efficientnet_lite0 with --pretrained: its first conv for the k frames re-initialised (the
+    paper's, default) or the RGB filters' mean scaled by 3 / k."""
     sensor: str | None = None
     """Override the sensor backbone: feedforward | lstm | cnn1d | rocket."""
     head: str | None = None
@@ -144,6 +151,9 @@ class TrainConfig:
             name = getattr(self, part)
             if name is not None:
                 config = dataclasses.replace(config, **{part: dataclasses.replace(getattr(config, part), name=name)})
+        vision = {k: v for k, v in (("pretrained", self.pretrained), ("stem_init", self.stem_init)) if v is not None}
+        if vision:  # one replace: VisionConfig checks the weights against the backbone
+            config = dataclasses.replace(config, vision=dataclasses.replace(config.vision, **vision))
         if self.inference_steps is not None:
             config = dataclasses.replace(config, diffusion=dataclasses.replace(config.diffusion,
                                                                                inference_steps=self.inference_steps))
