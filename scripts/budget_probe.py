@@ -23,6 +23,7 @@ def main(argv: list[str]) -> int:
     study, work = (Path(a) for a in argv)
     from connector_bc.evaluation.probe import probe_run
     from connector_bc.experiments.budget_report import PROBES_FILE
+    from connector_bc.experiments.cells import cell_from_config
 
     manifest = json.loads((study / "studies" / "budget.json").read_text())
     out: dict[str, dict] = {}
@@ -30,7 +31,11 @@ def main(argv: list[str]) -> int:
         role = entry["role"]
         if role.get("row") != "reference" or entry["seed"] != 0:
             continue
-        run = work / "runs" / entry["key"]
+        cell = study / "cells" / f"{entry['key']}.json"
+        if not cell.is_file():
+            print(f"{cell}: not finished yet, skipped", file=sys.stderr)
+            continue
+        run = work / "runs" / cell_from_config(json.loads(cell.read_text())["config"]).run_key  # fresh poses: the stored key
         if not (run / "best").is_dir():
             print(f"{run}: not trained yet, skipped", file=sys.stderr)
             continue
