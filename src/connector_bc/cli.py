@@ -124,7 +124,7 @@ def _main(argv: list[str] | None) -> int:
     except Interrupted as stop:  # saved; the message says how to resume
         if debug:
             raise
-        from connector_bc.evaluation.report import console
+        from connector_bc.console import console
 
         console().print(f"[yellow]{stop}[/yellow]")
         return 130

@@ -21,7 +21,7 @@ def list_connectors(argv: list[str], prog: str) -> int:
     from rich.table import Table
 
     from connector_bc.connectors import SpecError, available_connectors, load_connector
-    from connector_bc.evaluation.report import console
+    from connector_bc.console import console
 
     try:
         specs = [load_connector(args.check)] if args.check else [load_connector(n) for n in available_connectors()]

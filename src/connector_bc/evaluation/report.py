@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from typing import Any
 
-from rich.console import Console
 from rich.table import Table
 
+from connector_bc.console import console  # re-exported: the commands read it here
 from connector_bc.evaluation.runner import ENV_FAILURES, FAILURE_MODES
 from connector_bc.evaluation.stats import wilson
 
@@ -35,12 +35,6 @@ def summary_table(rows: list[dict[str, Any]], title: str) -> Table:
             f"{r.get('max_penetration_mm', float('nan')):.3f}",
         )
     return table
-
-
-def console() -> Console:
-    """A console that does not squeeze tables to 80 columns when stdout is a pipe or a log file."""
-    c = Console()
-    return c if c.is_terminal else Console(width=160)
 
 
 def print_table(rows: list[dict[str, Any]], title: str) -> None:

@@ -11,7 +11,7 @@ def finetune_rl(argv: list[str], prog: str) -> int:
     if argv[:1] == ["report"]:
         return report(argv[1:], f"{prog} report")
     cfg = tyro.cli(FinetuneConfig, args=argv, prog=prog)
-    from connector_bc.evaluation.report import console
+    from connector_bc.console import console
     from connector_bc.finetune.train import finetune
 
     summaries = finetune(cfg)  # an interruption (FinetuneInterrupted) ends the command in cli.main, exit 130
