@@ -12,7 +12,7 @@ import pytest
 import torch
 
 from connector_bc.finetune.env import ResidualEnv, make_residual_env
-from connector_bc.finetune.residual import (ResidualConfig, ResidualController, ResidualPolicy, load_for_run,
+from connector_bc.policy.residual import (ResidualConfig, ResidualController, ResidualPolicy, load_for_run,
                                             load_residual, observation_layout, run_controller)
 from connector_bc.policy.checkpoint import CheckpointError
 from connector_bc.policy.model import POLICY_KINDS
@@ -164,7 +164,7 @@ def test_bc_plus_residual_runs_through_the_run_loop_with_its_clamp(tiny_run, tmp
     """A residual that always pushes +scale: the loop's action_limit clamps the sum, and a residual
     of another BC policy is refused."""
     from connector_bc.evaluation.controllers import controller_factory
-    from connector_bc.finetune.residual import bc_weights_sha256
+    from connector_bc.policy.residual import bc_weights_sha256
     from connector_bc.rollout import RunLoopConfig, run_episode
     from connector_bc.sim.robot import SimRobot
 

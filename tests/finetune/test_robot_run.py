@@ -19,7 +19,7 @@ def test_robot_run_uses_the_runs_residual_unless_told_not_to(tiny_run, tmp_path,
 
     import torch
 
-    from connector_bc.finetune.residual import ResidualConfig, ResidualPolicy, bc_weights_sha256
+    from connector_bc.policy.residual import ResidualConfig, ResidualPolicy, bc_weights_sha256
     from connector_bc.policy.runtime import load_policy
 
     run = tmp_path / "run"

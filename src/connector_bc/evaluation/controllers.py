@@ -49,7 +49,7 @@ def controller_factory(policy: str, setup: str = "positioning", residual: str | 
     """A factory ``spec -> Controller``; ``setup`` and ``realism`` (default ideal) pick a tuned
     baseline's config, which is tuned per profile (baselines/tuning.tuned_path). Unknown names
     list the known ones. ``residual`` (a trained run only): auto | none | PATH, as ``evaluate
-    --residual`` (finetune/residual.py); the factory's ``residual`` attribute is the directory used."""
+    --residual`` (policy/residual.py); the factory's ``residual`` attribute is the directory used."""
     if residual not in (None, "auto", "none") and not Path(policy).exists():
         raise ValueError(f"--residual {residual}: only for a trained run, not --policy {policy}")
     if policy == "stride-tuned":
@@ -59,7 +59,7 @@ def controller_factory(policy: str, setup: str = "positioning", residual: str | 
         cls = getattr(importlib.import_module(module), attr)
         return lambda spec: cls(spec)
     if Path(policy).exists():
-        from connector_bc.finetune.residual import resolve_residual, run_controller
+        from connector_bc.policy.residual import resolve_residual, run_controller
         from connector_bc.policy.runtime import load_policy
 
         loaded = load_policy(Path(policy))

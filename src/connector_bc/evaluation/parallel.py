@@ -45,7 +45,7 @@ class ControllerRecipe:
     execution: Any = None
     """A trained run's ``policy.execution.ExecutionConfig`` (None: receding horizon)."""
     residual: str = "none"
-    """A trained run's ``--residual`` (finetune/residual.py): none, auto or a PATH."""
+    """A trained run's ``--residual`` (policy/residual.py): none, auto or a PATH."""
     realism: str | None = None
     """Picks a tuned baseline's config with ``setup`` (the profile the trials run under)."""
 
@@ -53,7 +53,7 @@ class ControllerRecipe:
         from connector_bc.evaluation.controllers import controller_factory, is_run_path
 
         if is_run_path(self.policy):
-            from connector_bc.finetune.residual import resolve_residual, run_controller
+            from connector_bc.policy.residual import resolve_residual, run_controller
             from connector_bc.policy.runtime import load_policy
 
             run = Path(self.policy)

@@ -75,7 +75,7 @@ def evaluate_run(run: Path, trials: int, seed: int | None = None, video_dir: Pat
     ``workers`` > 1: the trials in that many processes, each loading the run itself with ``threads``
     torch threads (runner.evaluate_controller); the per-trial results are those of one worker.
     ``residual``: ``auto`` (RUN/residual when the run has one), ``none`` / None (BC alone) or a PATH
-    (finetune/residual.py); BC + residual run through the same loop, and the result names it."""
+    (policy/residual.py); BC + residual run through the same loop, and the result names it."""
     from connector_bc.evaluation.runner import evaluate_controller, random_start_poses
     from connector_bc.policy.runtime import load_policy
     from connector_bc.sim.realism import check_same_realism, resolve_realism
@@ -93,7 +93,7 @@ def evaluate_run(run: Path, trials: int, seed: int | None = None, video_dir: Pat
         poses, pose_source = poses[:trials], "dataset test poses"
     else:
         poses, pose_source = random_start_poses(spec, trials, seed), f"fresh poses, seed {seed}"
-    from connector_bc.finetune.residual import resolve_residual, run_controller
+    from connector_bc.policy.residual import resolve_residual, run_controller
 
     policy = load_policy(run)
     residual_path = resolve_residual(run, residual)

@@ -1,9 +1,10 @@
 """Beyond BC, part 2: residual RL on the frozen BC policy in the twin (ResiP-style, issue 17).
 
-- ``residual.py``: the residual policy (config, network, save / load without pickle), the
-  observation it reads (the BC policy's features, its action and the wrench: nothing privileged)
-  and :class:`~connector_bc.finetune.residual.ResidualController`, BC + residual as one Controller
-  for the run loop (``evaluate`` and ``robot run`` load it with ``--residual auto | none | PATH``);
+- ``policy/residual.py`` (in the policy layer: ``evaluate`` and ``robot run`` load it): the
+  residual policy (config, network, save / load without pickle), the observation it reads (the
+  BC policy's features, its action and the wrench: nothing privileged) and
+  :class:`~connector_bc.policy.residual.ResidualController`, BC + residual as one Controller for
+  the run loop (``evaluate`` and ``robot run`` load it with ``--residual auto | none | PATH``);
 - ``env.py``: the Gymnasium wrapper PPO trains in, with the reward and its shaping term;
 - ``train.py``: ``connector-bc finetune-rl``, Stable-Baselines3 PPO on E twin processes, with
   checkpoints, resume and TensorBoard;

@@ -5,7 +5,7 @@ the agent's bounded correction to the BC action of the last observation, applies
 clamp to the sum, steps the twin, and steps the BC policy on the new observation.
 
 ## Observation space
-``Box(-inf, inf, (F + 12,), float32)``, built by :class:`~connector_bc.finetune.residual.ResidualInputs`
+``Box(-inf, inf, (F + 12,), float32)``, built by :class:`~connector_bc.policy.residual.ResidualInputs`
 from the env's observation (image, measured wrench) alone:
 
 | slice | key | meaning |
@@ -51,7 +51,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from connector_bc.finetune.residual import ResidualConfig, ResidualInputs
+from connector_bc.policy.residual import ResidualConfig, ResidualInputs
 
 
 class ResidualEnv(gym.Wrapper):

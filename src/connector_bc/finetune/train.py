@@ -9,7 +9,7 @@ Layout (``RUN/residual/`` unless ``--out``):
 
 | path | what |
 |---|---|
-| ``config.json``, ``model.safetensors`` | the residual (finetune/residual.py), written when ``--steps`` is reached |
+| ``config.json``, ``model.safetensors`` | the residual (policy/residual.py), written when ``--steps`` is reached |
 | ``train/finetune_config.json`` | the settings; a rerun must match them (all but the ``RESUMABLE`` fields) |
 | ``train/checkpoints/step_<N>/`` | the state at N env steps: the PPO network and Adam moments in safetensors, the rest in JSON (training/state.py, no pickle); the last two are kept |
 | ``train/episodes.jsonl`` | one line per finished training episode: env steps so far, success, steps, failure, return |
@@ -37,7 +37,7 @@ from typing import Any
 
 import numpy as np
 
-from connector_bc.finetune.residual import RESIDUAL_DIR, ResidualConfig
+from connector_bc.policy.residual import RESIDUAL_DIR, ResidualConfig
 from connector_bc.interrupted import Interrupted
 
 TRAIN_DIR = "train"
@@ -338,7 +338,7 @@ def finetune_run(cfg: FinetuneConfig, run: Path, out: Path) -> dict[str, Any]:
     from stable_baselines3 import PPO
 
     from connector_bc.evaluation.runs import run_twin
-    from connector_bc.finetune.residual import ResidualPolicy, bc_weights_sha256
+    from connector_bc.policy.residual import ResidualPolicy, bc_weights_sha256
     from connector_bc.policy.checkpoint import CONFIG_FILE, read_checkpoint
     from connector_bc.policy.model import build_meta_network
     from connector_bc.training.state import load_state

@@ -15,6 +15,7 @@ module                 contents
 ``runtime``            BCPolicy, NormStats, batch key constants
 ``checkpoint``         save_checkpoint, load_network, CheckpointError
 ``export``             export_onnx, onnx_session
+``residual``           ResidualPolicy, ResidualController (BC + a residual trained by finetune-rl)
 =====================  ===========================================================
 
 Names are re-exported lazily, so importing the package does not import torch.
