@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
 from typing import Any
 
 from rich.table import Table
@@ -61,3 +63,13 @@ def print_run_table(result: dict[str, Any], title: str) -> None:
         row(f"mu ± sigma over {result['seeds']} seeds", result,
             f"{100 * result['mu_sr']:.1f} ± {100 * result['sigma_sr']:.1f}")
     console().print(table)
+
+
+def write_files(out: Path, stem: str, report: dict[str, Any], text: str, draw) -> None:
+    """``stem``.json (the numbers), .md (``text``) and .png (``draw(path)``) of one report in ``out``
+    (``improve report``, ``finetune-rl report``)."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / f"{stem}.json").write_text(json.dumps(report, indent=2))
+    (out / f"{stem}.md").write_text(text)
+    draw(out / f"{stem}.png")

@@ -25,8 +25,9 @@ from typing import Any
 
 import numpy as np
 
+from connector_bc.evaluation.report import write_files
+from connector_bc.evaluation.stats import wilson
 from connector_bc.finetune.train import read_episodes, windowed_success
-from connector_bc.improve.report import wilson, write_files
 
 STORED = "dataset test poses"
 

@@ -20,7 +20,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from connector_bc.evaluation.stats import wilson  # re-exported: finetune/report.py and the tests read it here
+from connector_bc.evaluation.report import write_files
+from connector_bc.evaluation.stats import wilson  # re-exported: the tests read it here
 from connector_bc.improve.loop import aggregate_tables
 
 
@@ -176,15 +177,6 @@ def plot(report: dict[str, Any], path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
-
-
-def write_files(out: Path, stem: str, report: dict[str, Any], text: str, draw) -> None:
-    """``stem``.json (the numbers), .md (``text``) and .png (``draw(path)``) of one report in ``out``."""
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / f"{stem}.json").write_text(json.dumps(report, indent=2))
-    (out / f"{stem}.md").write_text(text)
-    draw(out / f"{stem}.png")
 
 
 def write_report(cfg: ImproveReportConfig) -> dict[str, Any]:
