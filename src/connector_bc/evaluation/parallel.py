@@ -94,7 +94,7 @@ def _init_worker(recipe: ControllerRecipe, spec: ConnectorSpec, setup: str, imag
 
 
 def _run_trial(index: int, pose: np.ndarray, before: dict[str, Any], after: dict[str, Any]) -> dict[str, Any]:
-    from connector_bc.evaluation.runner import pose_to_dict
+    from connector_bc.evaluation.poses import pose_to_dict
     from connector_bc.rollout import run_episode
 
     env, robot = _WORKER["env"], _WORKER["robot"]

@@ -3,32 +3,21 @@ policy shares (scripted, baselines and trained runs)."""
 
 from __future__ import annotations
 
-import math
 from collections import Counter
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from connector_bc.connectors import ConnectorSpec
+from connector_bc.evaluation.poses import pose_to_dict, random_start_poses  # re-exported: callers read them here
 from connector_bc.rollout import STOP_REASONS, Controller, run_episode
 
 ENV_FAILURES = ("jammed", "missed", "timeout", "force_limit")
 FAILURE_MODES = (*ENV_FAILURES, *STOP_REASONS, "other")
 """Every unsuccessful trial falls in exactly one: the env's failure, else the run loop's stop
 reason, else ``other`` (a failure this table does not know)."""
-
-
-def random_start_poses(spec: ConnectorSpec, trials: int, seed: int) -> np.ndarray:
-    """``trials`` start poses drawn uniformly from the tolerance region with their own seed."""
-    rng = np.random.default_rng(seed)
-    return np.array([spec.tolerance.sample(rng) for _ in range(trials)])
-
-
-def pose_to_dict(pose: Sequence[float]) -> dict[str, float]:
-    return {"dx_mm": float(pose[0]) * 1e3, "dy_mm": float(pose[1]) * 1e3, "dz_mm": float(pose[2]) * 1e3,
-            "dyaw_deg": math.degrees(float(pose[3]))}
 
 
 def summarise(episodes: list[dict[str, Any]]) -> dict[str, Any]:
