@@ -111,7 +111,7 @@ def test_json_round_trip(tmp_path):
 
 @pytest.mark.slow
 def test_tune_baseline_command_writes_a_loadable_config(tmp_path, capsys):
-    from connector_bc.baselines.commands import tune_baseline
+    from connector_bc.evaluation.commands import tune_baseline
 
     out = tmp_path / "stride_D.json"
     assert tune_baseline(["stride", "--connector", "D", "--budget", "2", "--trials", "2", "--out", str(out)],
@@ -124,7 +124,7 @@ def test_tune_baseline_command_writes_a_loadable_config(tmp_path, capsys):
 
 
 def test_tuning_refuses_the_test_seed():
-    from connector_bc.baselines.tuning import tune
+    from connector_bc.evaluation.tuning import tune
 
     with pytest.raises(ValueError, match="test seed"):
         tune("stride", StrideSearch, load_connector("D"), "positioning", budget=1, trials=1, seed=0)
@@ -150,7 +150,7 @@ def test_stride_tuned_under_a_profile_without_a_config_names_the_command():
 
 
 def test_baselines_table_runs_under_a_profile_and_resumes_from_its_json(tmp_path, monkeypatch, capsys):
-    from connector_bc.baselines import results
+    from connector_bc.experiments import baseline_results as results
     from connector_bc.evaluation import runner
     from connector_bc.sim.realism import resolve_realism
 
@@ -170,7 +170,7 @@ def test_baselines_table_runs_under_a_profile_and_resumes_from_its_json(tmp_path
 
 
 def test_baselines_table_names_a_bad_flag():
-    from connector_bc.baselines import results
+    from connector_bc.experiments import baseline_results as results
 
     with pytest.raises(SystemExit, match="--policies 'strid'"):
         results.main(["--policies", "strid"])

@@ -12,7 +12,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from connector_bc.baselines.results import format_failures
+from connector_bc.experiments.baseline_results import format_failures
 from connector_bc.experiments.report import Column, Table, paper_values
 
 BASELINES_FOLDER = "baselines"
