@@ -34,7 +34,7 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
     "finetune-rl": ("connector_bc.finetune.commands", "finetune_rl", "Train a residual on a BC run with PPO in the twin (residual RL)."),
     "tune-baseline": ("connector_bc.evaluation.commands", "tune_baseline", "Tune a rule-based search on validation poses."),
     "study": ("connector_bc.experiments.commands", "study", "Run a study of the paper (or `study report DIR`)."),
-    "robot": ("connector_bc.robot.commands", "robot", "Real UR robot: `robot run`, `robot record` or `robot improve`."),
+    "robot": ("connector_bc.robot_commands", "robot", "Real UR robot: `robot run`, `robot record` or `robot improve`."),
 }
 
 

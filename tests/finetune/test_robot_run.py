@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 
 from connector_bc.cli import main
-from connector_bc.robot import commands
+from connector_bc import robot_commands as commands
 from connector_bc.robot.fakes import FakeUR, fake_rtde_pair
 from connector_bc.robot.ur import URRobot
 

@@ -10,7 +10,7 @@ import pytest
 from connector_bc.cli import main
 from connector_bc.data.store import DemoStore
 from connector_bc.data.validate import validate_store
-from connector_bc.robot import commands
+from connector_bc import robot_commands as commands
 from connector_bc.robot.fakes import FakeUR, fake_rtde_pair
 from connector_bc.robot.ur import URRobot
 

@@ -14,7 +14,7 @@ import pytest
 
 from connector_bc.cli import main
 from connector_bc.data.inputs import from_info, motion_channels
-from connector_bc.robot import commands
+from connector_bc import robot_commands as commands
 from connector_bc.robot.fakes import FakeUR, fake_rtde_pair
 from connector_bc.robot.ur import URRobot
 from connector_bc.sim.env import ConnectorInsertionEnv

@@ -20,7 +20,7 @@ IMAGE = 16
 
 def test_evaluate_and_robot_run_call_the_one_run_loop():
     import connector_bc.evaluation.runner as runner
-    import connector_bc.robot.commands as commands
+    import connector_bc.robot_commands as commands
 
     assert runner.run_episode is rollout.run_episode and commands.run_episode is rollout.run_episode
     # both robots satisfy the one Robot protocol with the same signatures (issue 19 #11: this line

@@ -11,7 +11,7 @@ from connector_bc.data.store import DemoStore
 from connector_bc.data.validate import validate_store
 from connector_bc.demos.teleop import SpaceMouseConfig, SpaceMouseController
 from connector_bc.improve.gate import SpaceMouseGate, SpaceMouseGateConfig
-from connector_bc.robot import commands
+from connector_bc import robot_commands as commands
 from connector_bc.robot.fakes import FakeSpaceMouse, FakeSpaceMouseState, FakeUR, fake_rtde_pair
 from connector_bc.robot.runlog import EpisodeBuffer
 from connector_bc.robot.ur import URRobot

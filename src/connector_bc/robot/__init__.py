@@ -3,6 +3,9 @@ the same ``rollout.Robot`` interface and run loop as the twin (docs/real_robot.m
 
 Modules: ``config`` (URConfig, CameraConfig), ``frames`` (rotations), ``ur`` (URRobot),
 ``camera`` (Camera), ``runlog`` (per-step logs in the store format), ``record`` (teleop demos),
-``commands`` (``connector-bc robot run | record | check``), ``fakes`` (test doubles). Nothing here
-imports ur_rtde, OpenCV or torch at import time.
+``fakes`` (test doubles). Nothing here imports ur_rtde, OpenCV or torch at import time, nor the
+twin (``connector_bc.sim``) at all: the independence contract in pyproject.toml checks it. The
+command line, ``connector-bc robot run | record | improve | check``, is
+``connector_bc/robot_commands.py``, above the layers, since it joins this package with evaluation's
+controllers and improve's loop.
 """

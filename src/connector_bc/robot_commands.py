@@ -10,6 +10,10 @@
   an intervention episode with a per-step actor column (HG-DAgger).
 - ``check``: no motion; print the tool-frame wrench and the tip pose relative to the socket at
   5 Hz, for the first-run checklist.
+
+A module of its own above every layer, beside ``cli.py`` (docs/ARCHITECTURE.md), not in
+``robot/``: ``run`` takes its controller from ``evaluation.controllers`` and ``improve`` its loop
+from ``improve/``, both of which import the twin, and the robot package never imports the twin.
 """
 
 from __future__ import annotations
