@@ -7,9 +7,10 @@ module                 contents
 ``vision``             VisionConfig, VISION_BACKBONES (25 torchvision + small_cnn + the CPU Table I subset)
 ``sensor``             SensorConfig, SENSOR_BACKBONES (feedforward, lstm, cnn1d, rocket)
 ``heads``              HeadConfig, ACTION_HEADS (feedforward, transformer_encoder/full)
-``model``              PolicyConfig, PolicyNetwork, POLICY_KINDS, build_network, count_parameters
-``act``                ACTConfig, ACTNetwork (kind act: CVAE + transformer, Zhao et al. 2023)
-``diffusion``          DiffusionConfig, DiffusionNetwork (kind diffusion: 1D U-Net, Chi et al. 2023)
+``kinds``              the registry of policy kinds: POLICY_KINDS, ACTConfig, DiffusionConfig, network_class
+``model``              PolicyConfig, PolicyNetwork, build_network, count_parameters
+``act``                ACTNetwork (kind act: CVAE + transformer, Zhao et al. 2023)
+``diffusion``          DiffusionNetwork (kind diffusion: 1D U-Net, Chi et al. 2023)
 ``execution``          ExecutionConfig (--execute first | n:N | ensemble:m), with_execution
 ``presets``            PRESETS (cpu, paper, tiny), get_preset
 ``runtime``            BCPolicy, NormStats, batch key constants
@@ -34,10 +35,10 @@ _EXPORTS = {
     "ACTION_HEADS": "heads",
     "PolicyConfig": "model",
     "PolicyNetwork": "model",
-    "POLICY_KINDS": "model",
+    "POLICY_KINDS": "kinds",
     "build_network": "model",
-    "ACTConfig": "act",
-    "DiffusionConfig": "diffusion",
+    "ACTConfig": "kinds",
+    "DiffusionConfig": "kinds",
     "ExecutionConfig": "execution",
     "count_parameters": "model",
     "PRESETS": "presets",

@@ -60,12 +60,12 @@ against the mean chunk's 0.0132, 0/30 on the car door, docs/results/policies).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import TYPE_CHECKING, ClassVar
 
 import torch
 from torch import nn
 
+from connector_bc.policy.kinds import IMAGE_ENCODERS, ACTConfig  # re-exported; defined with the registry of kinds
 from connector_bc.policy.losses import masked_mse, masked_per_dim, per_dim_metrics
 from connector_bc.policy.sensor import build_sensor_backbone
 from connector_bc.policy.vision import SmallCNN, build_vision_backbone
@@ -75,44 +75,6 @@ if TYPE_CHECKING:
 
 ACTION_DIM = 6
 WRENCH_DIM = 6
-IMAGE_ENCODERS = ("stacked", "per_frame")
-
-
-@dataclass
-class ACTConfig:
-    """The ACT network (kind ``act``); defaults are the ``cpu`` preset's."""
-
-    dim: int = 128
-    """d, the transformers' width."""
-    heads: int = 4
-    dim_feedforward: int = 512
-    encoder_layers: int = 2
-    decoder_layers: int = 1
-    cvae_layers: int = 2
-    """Layers of the CVAE encoder (training only)."""
-    latent_dim: int = 32
-    kl_weight: float = 10.0
-    """beta of L1 + beta * KL."""
-    dropout: float = 0.1
-    image_encoder: str = "stacked"
-    """stacked (the k frames as channels of the vision backbone: one token) | per_frame (small_cnn
-    conv stack per frame: one token per feature-map cell and frame, as ACT)."""
-
-    def __post_init__(self) -> None:
-        if self.image_encoder not in IMAGE_ENCODERS:
-            raise ValueError(f"ACTConfig.image_encoder = {self.image_encoder!r}: known: {', '.join(IMAGE_ENCODERS)}")
-        for name in ("dim", "heads", "dim_feedforward", "encoder_layers", "decoder_layers", "cvae_layers",
-                     "latent_dim"):
-            if getattr(self, name) < 1:
-                raise ValueError(f"ACTConfig.{name} = {getattr(self, name)}: must be >= 1")
-        if self.dim % self.heads:
-            raise ValueError(f"ACTConfig.dim = {self.dim}: must be divisible by heads = {self.heads}")
-        if self.dim % 4:
-            raise ValueError(f"ACTConfig.dim = {self.dim}: must be divisible by 4 (2D sinusoidal positions)")
-        if not (math.isfinite(self.kl_weight) and self.kl_weight >= 0):
-            raise ValueError(f"ACTConfig.kl_weight = {self.kl_weight}: must be a finite number >= 0")
-        if not 0.0 <= self.dropout < 1.0:
-            raise ValueError(f"ACTConfig.dropout = {self.dropout}: must be in [0, 1)")
 
 
 def sinusoid(n: int, dim: int) -> torch.Tensor:

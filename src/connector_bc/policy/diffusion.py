@@ -67,12 +67,12 @@ kind (a later change could add both there); far fewer epochs.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import TYPE_CHECKING, ClassVar
 
 import torch
 from torch import nn
 
+from connector_bc.policy.kinds import BETA_SCHEDULES, PREDICTION_TYPES, DiffusionConfig  # re-exported
 from connector_bc.policy.losses import masked_mse, masked_per_dim, per_dim_metrics
 from connector_bc.policy.sensor import build_sensor_backbone
 from connector_bc.policy.vision import build_vision_backbone
@@ -82,58 +82,6 @@ if TYPE_CHECKING:
 
 ACTION_DIM = 6
 WRENCH_DIM = 6
-BETA_SCHEDULES = ("linear", "scaled_linear", "squaredcos_cap_v2")
-PREDICTION_TYPES = ("epsilon", "sample")
-
-
-@dataclass
-class DiffusionConfig:
-    """The Diffusion Policy network (kind ``diffusion``); defaults are the ``cpu`` preset's."""
-
-    down_dims: tuple[int, ...] = (64, 128)
-    """U-Net channel widths per level."""
-    kernel_size: int = 5
-    n_groups: int = 8
-    """GroupNorm groups in every conv block (each width must be divisible by it)."""
-    step_embed_dim: int = 64
-    """Diffusion-step embedding width."""
-    train_timesteps: int = 100
-    """DDPM steps T of the training schedule."""
-    inference_steps: int = 10
-    """DDIM steps at inference (``train --inference-steps``)."""
-    beta_schedule: str = "squaredcos_cap_v2"
-    prediction_type: str = "epsilon"
-    """epsilon (DP's default: predict the noise) | sample."""
-    clip_sample: bool = True
-    """Clip the denoised chunk to [-1, 1], the action range."""
-    inference_seed: int = 0
-    """Seed of the initial noise, reset at every episode start."""
-
-    def __post_init__(self) -> None:
-        self.down_dims = tuple(int(v) for v in self.down_dims)
-        if not self.down_dims or min(self.down_dims) < 1:
-            raise ValueError(f"DiffusionConfig.down_dims = {self.down_dims}: must be positive ints")
-        if self.n_groups < 1 or any(v % self.n_groups for v in self.down_dims):
-            raise ValueError(f"DiffusionConfig.down_dims = {self.down_dims}: each must be divisible by "
-                             f"n_groups = {self.n_groups}")
-        if self.kernel_size < 1 or self.kernel_size % 2 == 0:
-            raise ValueError(f"DiffusionConfig.kernel_size = {self.kernel_size}: must be odd and >= 1")
-        if self.step_embed_dim < 2 or self.step_embed_dim % 2:
-            raise ValueError(f"DiffusionConfig.step_embed_dim = {self.step_embed_dim}: must be even and >= 2")
-        if self.train_timesteps < 1:
-            raise ValueError(f"DiffusionConfig.train_timesteps = {self.train_timesteps}: must be >= 1")
-        if not 1 <= self.inference_steps <= self.train_timesteps:
-            raise ValueError(f"DiffusionConfig.inference_steps = {self.inference_steps}: must be in 1.."
-                             f"{self.train_timesteps} (train_timesteps)")
-        if self.beta_schedule not in BETA_SCHEDULES:
-            raise ValueError(f"DiffusionConfig.beta_schedule = {self.beta_schedule!r}: known: {', '.join(BETA_SCHEDULES)}")
-        if self.prediction_type not in PREDICTION_TYPES:
-            raise ValueError(f"DiffusionConfig.prediction_type = {self.prediction_type!r}: known: "
-                             f"{', '.join(PREDICTION_TYPES)}")
-
-    def scheduler_kwargs(self) -> dict:
-        return {"num_train_timesteps": self.train_timesteps, "beta_schedule": self.beta_schedule,
-                "clip_sample": self.clip_sample, "prediction_type": self.prediction_type}
 
 
 # --------------------------------------------------------------------------- U-Net

@@ -7,14 +7,14 @@ history axis is the oldest step, index k - 1 the current one.
 
 :class:`PolicyConfig` defaults are the ``cpu`` preset (see :mod:`connector_bc.policy.presets`).
 
-Policy kinds (``PolicyConfig.kind``, ``train --policy``), one network class each in
-:data:`POLICY_NETWORKS`, all with the same contract: ``forward(images, wrench) -> (B, h, 6)`` (the
+Policy kinds (``PolicyConfig.kind``, ``train --policy``), one network class each in the registry
+of kinds (:mod:`connector_bc.policy.kinds`), all with the same contract: ``forward(images, wrench) -> (B, h, 6)`` (the
 inference chunk), ``training_loss(images, wrench, target, action_mask) -> (loss, metrics)``,
 ``validation_loss(...)`` (the MSE of the inference chunk: comparable across kinds),
 ``reset_sampling()`` (called at every episode start) and ``forward_with_features(images, wrench) ->
 (chunk (B, h, 6), x (B, feature_dim))``: the same chunk as ``forward`` together with the feature vector
 the kind computes on the way (bc, diffusion: the concatenated vision and sensor features; act: the
-wrench token and the mean image token). A residual policy (connector_bc.finetune) reads x.
+wrench token and the mean image token). A residual policy (connector_bc.policy.residual) reads x.
 
 | kind        | network                                        | module                              |
 |-------------|------------------------------------------------|-------------------------------------|
@@ -39,17 +39,14 @@ import torch
 from torch import nn
 
 from connector_bc.data.inputs import PAPER_INPUTS, check_oracle_noise, extra_dim, parse_inputs
-from connector_bc.policy.act import ACTConfig, ACTNetwork
-from connector_bc.policy.diffusion import DiffusionConfig, DiffusionNetwork
 from connector_bc.policy.heads import HeadConfig, build_action_head
+from connector_bc.policy.kinds import POLICY_KINDS, ACTConfig, DiffusionConfig, network_class
 from connector_bc.policy.losses import ACTION_NAMES, masked_mse
 from connector_bc.policy.sensor import SensorConfig, build_sensor_backbone
 from connector_bc.policy.vision import VisionConfig, build_vision_backbone
 
 ACTION_DIM = 6
 WRENCH_DIM = 6
-POLICY_KINDS: tuple[str, ...] = ("bc", "act", "diffusion")
-"""The keys of :data:`POLICY_NETWORKS` (defined below the classes)."""
 
 
 @dataclass
@@ -174,18 +171,6 @@ def sensor_channels(config: PolicyConfig) -> int:
     return WRENCH_DIM + extra_dim(config.inputs)
 
 
-POLICY_NETWORKS: dict[str, type[nn.Module]] = {"bc": PolicyNetwork, "act": ACTNetwork, "diffusion": DiffusionNetwork}
-"""kind -> network class(config: PolicyConfig); its keys are :data:`POLICY_KINDS`."""
-
-
-def network_class(kind: str) -> type[nn.Module]:
-    """The network class of a policy kind; an unknown one lists the known ones."""
-    try:
-        return POLICY_NETWORKS[kind]
-    except KeyError:
-        raise ValueError(f"unknown policy kind {kind!r}; known: {', '.join(POLICY_NETWORKS)}") from None
-
-
 def build_network(config: PolicyConfig) -> nn.Module:
     """The network of ``config.kind``, freshly initialised (``bc``: exactly ``PolicyNetwork(config)``)."""
     return network_class(config.kind)(config)
@@ -241,7 +226,6 @@ __all__ = [
     "ACTION_NAMES",
     "POLICY_KINDS",
     "build_network",
-    "POLICY_NETWORKS",
     "network_class",
     "WRENCH_DIM",
     "sensor_channels",

@@ -32,9 +32,8 @@ from __future__ import annotations
 import copy
 import dataclasses
 
-from connector_bc.policy.act import ACTConfig
-from connector_bc.policy.diffusion import DiffusionConfig
-from connector_bc.policy.model import POLICY_KINDS, PolicyConfig
+from connector_bc.policy.kinds import POLICY_KINDS, ACTConfig, DiffusionConfig
+from connector_bc.policy.model import PolicyConfig
 from connector_bc.policy.vision import VisionConfig
 
 PRESETS: dict[str, PolicyConfig] = {
