@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from connector_bc.experiments.baseline_results import format_failures
-from connector_bc.experiments.report import Column, Table, paper_values
+from connector_bc.experiments.report_tables import Column, Table, paper_values
 
 BASELINES_FOLDER = "baselines"
 

@@ -17,8 +17,8 @@ from typing import Any
 from connector_bc.evaluation.stats import wilson
 from connector_bc.experiments.budget import (BUDGET_ROWS, CAR_DOOR_SPIRAL, D_COARSE, NOT_BUILT, ORACLE_SIGMAS,
                                              VERDICT_ROWS)
-from connector_bc.experiments.report import (BLUE, GREEN, Column, StudyReport, Table, _expected_seeds, _figure,
-                                             _num, _realism_note, paired_test)
+from connector_bc.experiments.report_tables import (BLUE, GREEN, Column, StudyReport, Table, _expected_seeds, _figure,
+                                                    _num, _realism_note, paired_test)
 
 PROBES_FILE = "probes/budget.json"
 """Under the study folder: the webcam's precision from the feature probe of the reference runs

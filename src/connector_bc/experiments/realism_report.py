@@ -20,7 +20,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from connector_bc.experiments.report import BLUE, GREEN, Column, StudyReport, _expected_seeds, _figure, _xy_report
+from connector_bc.experiments.report_tables import BLUE, GREEN, Column, StudyReport, _expected_seeds, _figure, _xy_report
 from connector_bc.experiments.studies import group_results, summarize
 
 PAPER_K = {1: 30.0, 10: 96.7}

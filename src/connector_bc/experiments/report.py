@@ -9,165 +9,24 @@ show as their count, e.g. ``2/3 seeds``).
 
 from __future__ import annotations
 
-import csv
 import html
 import math
-import tomllib
 from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from connector_bc.experiments.budget_report import report_budget
 from connector_bc.experiments.cells import load_results, stable_hash
+from connector_bc.experiments.realism_report import report_realism
+# the shared pieces of every page, re-exported here for the modules and tests that import them from this one
+from connector_bc.experiments.report_tables import (BLUE, CONTROL_HZ, GREEN, Claim, Column, StudyReport, Table, _claim,
+                                                    _expected_seeds, _figure, _int, _interval, _num, _realism_note,
+                                                    _seeds, _text, _xy_report, paired_note, paired_outcomes,
+                                                    paired_test, paper_values, spearman)
 from connector_bc.experiments.studies import PAPER_ORDER, group_results, summarize
-
-BLUE = (0 / 255, 91 / 255, 127 / 255)  # the paper's steelblue31119180
-GREEN = (23 / 255, 156 / 255, 125 / 255)  # the paper's fraunhofergreen
-CONTROL_HZ = 20
-
-
-def paper_values() -> dict[str, Any]:
-    """The paper's numbers (paper_values.toml), by table / figure."""
-    text = resources.files("connector_bc.experiments").joinpath("paper_values.toml").read_text()
-    return tomllib.loads(text)
-
-
-# --- tables ----------------------------------------------------------------------------------------
-
-
-def _num(digits: int) -> Callable[[Any], str]:
-    return lambda v: "—" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.{digits}f}"
-
-
-def _interval(v: Any) -> str:
-    return "—" if v is None else f"{v[0]:.1f}–{v[1]:.1f}"
-
-
-def _int(v: Any) -> str:
-    return "—" if v is None else f"{int(v):,}"
-
-
-def _text(v: Any) -> str:
-    return "—" if v is None else str(v)
-
-
-@dataclass
-class Column:
-    key: str
-    header: str
-    fmt: Callable[[Any], str] = _text
-
-
-@dataclass
-class Table:
-    columns: list[Column]
-    rows: list[dict[str, Any]] = field(default_factory=list)
-
-    def markdown(self) -> str:
-        lines = ["| " + " | ".join(c.header for c in self.columns) + " |",
-                 "|" + "|".join("---" for _ in self.columns) + "|"]
-        lines += ["| " + " | ".join(c.fmt(r.get(c.key)) for c in self.columns) + " |" for r in self.rows]
-        return "\n".join(lines)
-
-    def html(self) -> str:
-        head = "".join(f"<th>{html.escape(c.header)}</th>" for c in self.columns)
-        body = "".join("<tr>" + "".join(f"<td>{html.escape(c.fmt(r.get(c.key)))}</td>" for c in self.columns)
-                       + "</tr>" for r in self.rows)
-        return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
-
-    def write_csv(self, path: Path) -> None:
-        with open(path, "w", newline="") as handle:
-            writer = csv.DictWriter(handle, fieldnames=[c.key for c in self.columns], extrasaction="ignore")
-            writer.writeheader()
-            writer.writerows(self.rows)
-
-
-@dataclass
-class Claim:
-    id: str
-    source: str
-    paper: str
-    verdict: str
-    """holds | does not hold | partly | tie | not enough cells"""
-    detail: str
-
-    def line(self) -> str:
-        return f"**{self.verdict}** — {self.paper} ({self.source}) Twin: {self.detail}"
-
-
-@dataclass
-class StudyReport:
-    name: str
-    title: str
-    manifest: dict[str, Any]
-    table: Table
-    figure: Path | None = None
-    notes: list[str] = field(default_factory=list)
-    claims: list[Claim] = field(default_factory=list)
-    demonstrator_note: str = ""
-    """Which non-default demonstrator made the cells and which were rendered with a stale image format, or '' (:func:`demonstrator_note`, :func:`images_note`)."""
-    coverage_note: str = ""
-    """Which of the scale's rows have no finished cell, or '': the whole-paper page repeats it, since
-    its merged table shows only rows that ran."""
-
-
-def _claim(paper: Mapping[str, Any], cid: str, verdict: str, detail: str) -> Claim:
-    source, words = paper["claims"][cid]
-    return Claim(cid, source, words, verdict, detail)
-
-
-def _seeds(s: Mapping[str, Any], expected: int) -> str:
-    return f"{s.get('n', 0)}/{expected}"
-
-
-def spearman(x: Sequence[float], y: Sequence[float]) -> float:
-    """Spearman's rank correlation (average ranks for ties); nan below 3 points or for a constant."""
-    def ranks(v: Sequence[float]) -> np.ndarray:
-        v = np.asarray(v, float)
-        order = v.argsort(kind="stable")
-        r = np.empty(len(v))
-        r[order] = np.arange(len(v))
-        for value in np.unique(v):  # average ties
-            r[v == value] = r[v == value].mean()
-        return r
-
-    if len(x) < 3:
-        return float("nan")
-    rx, ry = ranks(x), ranks(y)
-    if rx.std() == 0 or ry.std() == 0:
-        return float("nan")
-    return float(np.corrcoef(rx, ry)[0, 1])
-
-
-def _expected_seeds(manifest: Mapping[str, Any]) -> int:
-    return len(manifest["scale"]["seeds"])
-
-
-# --- figures ----------------------------------------------------------------------------------------
-
-
-def _figure(path_stem: Path, draw: Callable[[Any], None], size: tuple[float, float], panels: int = 0) -> Path:
-    """``draw(ax)``; with ``panels`` > 0, ``draw(axes)`` on that many side-by-side panels sharing y."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(1, max(panels, 1), figsize=size, sharey=True, squeeze=False)
-    axes = list(ax[0])
-    draw(axes if panels else axes[0])
-    for a in axes:
-        a.grid(True, color=(176 / 255,) * 3, linewidth=0.5)
-    fig.tight_layout()
-    png = path_stem.with_suffix(".png")
-    fig.savefig(png, dpi=150)
-    fig.savefig(path_stem.with_suffix(".pdf"))
-    plt.close(fig)
-    return png
 
 
 # --- per study -------------------------------------------------------------------------------------
@@ -367,39 +226,6 @@ def _claim_best(paper, cid: str, summaries, margin: float, expected: int = 1) ->
     return _claim(paper, cid, verdict, f"feedforward μ_SR {ff['mu_sr']:.1f} % vs best other ({rival}) "
                   f"{other['mu_sr']:.1f} %: a lead of {lead:+.1f} points, standard error {se:.1f} over seeds"
                   f"{' (a tie: within it)' if verdict == 'tie' else ''}{extra}.")
-
-
-def paired_outcomes(results: Sequence[Mapping[str, Any]]) -> tuple[list[bool], list[tuple]]:
-    """Successes and start poses of the seeds' episodes, in seed order (for a paired test)."""
-    episodes = [e for r in sorted(results, key=lambda r: r["seed"]) for e in r["eval"]["episodes"]]
-    return [bool(e["success"]) for e in episodes], [tuple(sorted(e["start_pose"].items())) for e in episodes]
-
-
-def paired_test(a: Sequence[Mapping[str, Any]], b: Sequence[Mapping[str, Any]]):
-    """McNemar's exact test of two rows on their common seeds (evaluation/stats.py), or None where
-    they share no seed or their poses differ."""
-    from connector_bc.evaluation.stats import mcnemar
-
-    seeds = sorted({r["seed"] for r in a} & {r["seed"] for r in b})
-    if not seeds:
-        return None
-    (wins_a, poses_a), (wins_b, poses_b) = (paired_outcomes([r for r in rs if r["seed"] in seeds]) for rs in (a, b))
-    return mcnemar(wins_a, wins_b) if poses_a == poses_b else None
-
-
-def paired_note(manifest: Mapping[str, Any], results: Mapping[str, Any], by: str = "row") -> str:
-    """The best two rows by pooled success, compared pose by pose (issue 39's paired verdict)."""
-    groups = {name: rs for (name,), rs in group_results(manifest["entries"], results, (by,)).items() if rs}
-    if len(groups) < 2:
-        return ""
-    rate = lambda rs: sum(r["eval"]["successes"] for r in rs) / max(1, sum(r["eval"]["trials"] for r in rs))  # noqa: E731
-    first, second = sorted(groups, key=lambda n: -rate(groups[n]))[:2]
-    test = paired_test(groups[first], groups[second])
-    if test is None:
-        return f"Paired verdict: {first} and {second} ran on different poses; no paired test."
-    fresh = all(r["config"].get("eval_poses") == "fresh" for r in groups[first] + groups[second])
-    poses = "fresh poses per seed" if fresh else "the stored poses, one set repeated for every seed"
-    return f"Paired verdict, the best two rows on {poses}: {test.verdict(str(first), str(second))}."
 
 
 def _report_component(name: str, table_key: str, claim_id: str, margin: float):
@@ -668,52 +494,6 @@ def _claim_mse(paper, rows) -> Claim:
                   f"points of the best and ρ <= -0.7).")
 
 
-def _paper_point(paper, curve: str, x: int) -> float | None:
-    """Fig. 3's k sweep (h = 1) or Fig. 4's median over seeds at ``x``; None where the paper has none."""
-    if curve == "history":
-        f = paper["figure_3"]["history"]
-        return dict(zip(f["k"], f["mu_sr"])).get(x)
-    f = paper["figure_4"]
-    return dict(zip(f["m_text"], f["median"])).get(x)
-
-
-def _xy_report(manifest, results, paper, out: Path, by: str, title: str) -> StudyReport:
-    """One row per ``by`` value (a profile, or a curve), one column per x (k or m): μ_SR ± σ_SR."""
-    expected = _expected_seeds(manifest)
-    groups = group_results(manifest["entries"], results, (by, "x"))
-    labels = list(dict.fromkeys(e["role"][by] for e in manifest["entries"]))
-    xs = sorted({x for _, x in groups})
-    columns = [Column("row", by)] + [Column(f"x{x}", f"{'k' if by == 'row' else 'x'} = {x}") for x in xs]
-    rows = []
-    for label in labels:
-        row: dict[str, Any] = {"row": label}
-        for x in xs:
-            cells = groups.get((label, x))
-            if cells:
-                s = summarize(cells)
-                row[f"x{x}"] = f"{s['mu_sr']:.1f} ± {s['sigma_sr']:.1f} ({_seeds(s, expected)})"
-            elif (label, x) in groups:
-                row[f"x{x}"] = f"— (0/{expected})"
-        rows.append(row)
-    if by == "curve":
-        for curve in labels:
-            rows.append({"row": f"paper: {curve}", **{f"x{x}": _num(1)(_paper_point(paper, curve, x)) for x in xs}})
-    notes = ["μ_SR ± σ_SR % over seeds (seeds done / expected in brackets); J test poses per seed as in the header."]
-    return StudyReport(manifest["study"], title, dict(manifest), Table(columns, rows), notes=notes)
-
-
-def report_realism(manifest, results, paper, out: Path) -> StudyReport:
-    from connector_bc.experiments.realism_report import report_realism as realism  # it builds on this module
-
-    return realism(manifest, results, paper, out)
-
-
-def report_budget(manifest, results, paper, out: Path) -> StudyReport:
-    from connector_bc.experiments.budget_report import report_budget as budget  # it builds on this module
-
-    return budget(manifest, results, paper, out)
-
-
 def report_calibration(manifest, results, paper, out: Path) -> StudyReport:
     return _xy_report(manifest, results, paper, out, "curve", manifest.get("title", "calibration"))
 
@@ -764,11 +544,6 @@ def report_execution(manifest, results, paper, out: Path) -> StudyReport:
 
 EXECUTION_NOTE = ("Execution (evaluate --execute): first = the paper's receding horizon, ensemble = ACT's temporal "
                   "ensembling with m = 0.01, n:8 = eight actions of each chunk, then re-plan.")
-
-
-def _realism_note(manifest) -> str:
-    realism = manifest.get("derived", {}).get("realism") or manifest["scale"].get("realism")
-    return f"Realism profile of every cell: {realism} (the study's default is hardware; issue 18)."
 
 
 def _policy_rows(manifest, results, out: Path, name: str) -> tuple[Table, Path | None]:
