@@ -23,7 +23,7 @@ class _KnownPolicy:
     def reset(self) -> None:
         self.observed = self.plans = 0
 
-    def observe(self, obs) -> None:
+    def observe(self, obs, info=None) -> None:
         self.observed += 1
 
     def plan(self) -> np.ndarray:

@@ -21,7 +21,7 @@ class _CountingPolicy:
     def reset(self) -> None:
         self.observed = self.plans = 0
 
-    def observe(self, obs) -> None:
+    def observe(self, obs, info=None) -> None:
         self.observed += 1
 
     def plan(self) -> np.ndarray:

@@ -116,8 +116,8 @@ class ResidualInputs:
     def reset(self) -> None:
         self.bc.reset()
 
-    def observe(self, obs: dict) -> None:
-        self.bc.observe(obs)
+    def observe(self, obs: dict, info: dict | None = None) -> None:
+        self.bc.observe(obs, info)
 
     def __call__(self, obs: dict) -> tuple[np.ndarray, np.ndarray]:
         from connector_bc.policy.runtime import clip_finite
@@ -167,9 +167,9 @@ class ResidualController:
     def reset(self) -> None:
         self.inputs.reset()
 
-    def observe(self, obs: dict) -> None:
+    def observe(self, obs: dict, info: dict | None = None) -> None:
         """Append to the BC history without acting (policy/latency.py and warm-up checks use it)."""
-        self.inputs.observe(obs)
+        self.inputs.observe(obs, info)
 
     def select_action(self, obs: dict, info: dict | None = None) -> np.ndarray:
         observation, bc_action = self.inputs(obs)  # info is ignored: nothing privileged
