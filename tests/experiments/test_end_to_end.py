@@ -5,7 +5,7 @@ import json
 import pytest
 
 from connector_bc.cli import main
-from connector_bc.experiments.cells import Paths, load_results
+from connector_bc.experiments.cells import Paths, cell_from_config, load_results
 from connector_bc.experiments.scales import SCALES
 from connector_bc.experiments.studies import run_studies
 
@@ -20,8 +20,9 @@ def test_tiny_local_study_of_two_cells_then_a_rerun_that_runs_none(tmp_path, cap
     for r in results.values():
         assert r["eval"]["trials"] == 2 and 0 <= r["eval"]["success_rate"] <= 1
         assert r["n_params"] > 0 and r["train"]["min_val_mse"] > 0 and r["latency_ms"]["max"] > 0
-        assert r["eval"]["poses"] == "dataset test poses" and r["timing"]["train_s"] > 0
-        assert (tmp_path / "work" / "runs" / r["key"] / "best" / "model.safetensors").is_file()
+        assert r["eval"]["poses"] == "fresh poses, seed 1000" and r["timing"]["train_s"] > 0  # issue 39's default
+        run_key = cell_from_config(r["config"]).run_key  # the run folder leaves the test poses out of its key
+        assert (tmp_path / "work" / "runs" / run_key / "best" / "model.safetensors").is_file()
     datasets = list((tmp_path / "work" / "datasets").glob("*.zarr"))
     assert len(datasets) == 1 and not list((tmp_path / "work" / "datasets").glob("*.partial.zarr"))
     assert (out / "report" / "sensor.md").is_file() and (out / "report" / "index.html").is_file()
@@ -38,7 +39,7 @@ def test_tiny_execution_study_trains_once_per_seed_and_evaluates_every_mode(tmp_
     results = load_results(out)
     assert len(results) == 4 * 2  # first, n:2, n:5, ensemble on the tiny car door and D, one seed
     trained = {p.parent.parent.name for p in (work / "runs").glob("*/best/model.safetensors")}
-    firsts = {k for k, r in results.items() if "execution" not in r["config"]}
+    firsts = {cell_from_config(r["config"]).run_key for r in results.values() if "execution" not in r["config"]}
     assert trained == firsts and len(firsts) == 2  # the other modes evaluated the first cells' runs
     assert {r["config"].get("execution", "first") for r in results.values()} == {"first", "n:2", "n:5", "ensemble:0.01"}
     assert all(r["eval"]["trials"] == 2 for r in results.values())
