@@ -379,8 +379,23 @@ class BCCell:
         }
 
 
+class _EvaluationCell:
+    """What the cells that train nothing share: the key is a hash of every field and the dataset
+    spec, and the seeds of one config form its group."""
+
+    def config(self) -> dict[str, Any]:
+        return {"kind": self.kind, "format": CELL_FORMAT, **asdict(self), "data": _spec_dict(self.data)}
+
+    @property
+    def key(self) -> str:
+        return stable_hash(_key_form(self.config()))
+
+    def group(self) -> dict[str, Any]:
+        return {k: v for k, v in self.config().items() if k != "seed"}
+
+
 @dataclass(frozen=True)
-class BaselineCell:
+class BaselineCell(_EvaluationCell):
     """A rule-based search (no training) on the same J stored test poses as the BC cells."""
 
     kind: ClassVar[str] = "baseline"
@@ -392,18 +407,8 @@ class BaselineCell:
     """sha256 of the tuned config file, so a re-tuning makes a new cell."""
     seed: int = 0
 
-    def config(self) -> dict[str, Any]:
-        return {"kind": self.kind, "format": CELL_FORMAT, **asdict(self), "data": _spec_dict(self.data)}
-
-    @property
-    def key(self) -> str:
-        return stable_hash(_key_form(self.config()))
-
     def label(self) -> str:
         return f"{self.policy} {self.data.connector}/{self.data.setup} J={self.trials}"
-
-    def group(self) -> dict[str, Any]:
-        return {k: v for k, v in self.config().items() if k != "seed"}
 
     def run(self, ctx: CellContext) -> dict[str, Any]:
         from connector_bc.connectors import load_connector
@@ -429,7 +434,7 @@ class BaselineCell:
 
 
 @dataclass(frozen=True)
-class DemonstratorCell:
+class DemonstratorCell(_EvaluationCell):
     """A scripted demonstrator (demos/demonstrators.py) as a controller, on a BC cell's fresh test
     poses: the teacher's own success beside its student's (issue 36's budget)."""
 
@@ -439,18 +444,8 @@ class DemonstratorCell:
     seed: int = 0
     """The fresh poses of BC seed ``seed`` (FRESH_SEED + seed), and the demonstrator's own seed."""
 
-    def config(self) -> dict[str, Any]:
-        return {"kind": self.kind, "format": CELL_FORMAT, **asdict(self), "data": _spec_dict(self.data)}
-
-    @property
-    def key(self) -> str:
-        return stable_hash(_key_form(self.config()))
-
     def label(self) -> str:
         return f"demonstrator {self.data.demonstrator} {self.data.connector}/{self.data.setup} {self.trials} fresh poses seed={self.seed}"
-
-    def group(self) -> dict[str, Any]:
-        return {k: v for k, v in self.config().items() if k != "seed"}
 
     def run(self, ctx: CellContext) -> dict[str, Any]:
         from types import SimpleNamespace
