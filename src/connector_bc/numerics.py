@@ -18,7 +18,9 @@ today's (the quickstart's 15/30 became 6/30 under an unchanged key; issue 39). S
 | 1 | 2e6519c, 2026-12-17 07:50 UTC | fused Adam and channels-last small_cnn input (68a63d7, 2e6519c) |
 
 A record without the field is read by :func:`numerics_of`: version 1 when it finished after
-version 1's commit, else 0.
+version 1's commit, else 0. That dating is a lower bound on staleness, not a proof of sameness:
+the quickstart gave 15/30 on 154b0d4 and 2965c54 (both version 1 by date) and 6/30 on a61fa63
+(2026-12-20), so a change between them moved a result without a version; it is not bisected yet.
 """
 
 from __future__ import annotations
