@@ -41,15 +41,10 @@ def _batch(k: int, h: int, size: int, batch: int) -> dict[str, torch.Tensor]:
 
 
 def train_step_ms(policy, batch, steps: int) -> float:
-    optimizer = torch.optim.Adam(policy.network.parameters(), lr=1e-4, fused=True)
-    for i in range(steps + 2):
-        if i == 2:
-            start = time.perf_counter()
-        loss, _ = policy(batch)
-        optimizer.zero_grad(set_to_none=True)
-        loss.backward()
-        optimizer.step()
-    return (time.perf_counter() - start) / steps * 1000
+    """Forward + backward + fused Adam, as backbone_train_speed.py times it (the same loop)."""
+    from backbone_train_speed import step_ms  # this folder is on sys.path when run as a script
+
+    return step_ms(policy, batch, torch.optim.Adam(policy.network.parameters(), lr=1e-4, fused=True), steps)
 
 
 @torch.inference_mode()
