@@ -58,6 +58,7 @@ def timm_state_dict(checkpoint: dict[str, torch.Tensor], model: nn.Module) -> di
     """The checkpoint's tensors under timm's names: block N of the flat ``_blocks`` list is the N-th
     block of timm's stages, in order."""
     paths = [f"blocks.{s}.{i}" for s, stage in enumerate(model.blocks) for i in range(len(stage))]
+    expanding = {int(k.split(".")[1]) for k in checkpoint if k.startswith("_blocks.") and "._expand_conv." in k}
     out: dict[str, torch.Tensor] = {}
     for name, tensor in checkpoint.items():
         head, _, rest = name.partition(".")
@@ -67,8 +68,7 @@ def timm_state_dict(checkpoint: dict[str, torch.Tensor], model: nn.Module) -> di
             block = int(index)
             if block >= len(paths):
                 raise CheckpointMismatchError(f"{name}: block {block}, the architecture has {len(paths)}")
-            has_expand = any(k.startswith(f"_blocks.{block}._expand_conv.") for k in checkpoint)
-            mapped = _block_map(has_expand).get(module)
+            mapped = _block_map(block in expanding).get(module)
             if mapped is None:
                 raise CheckpointMismatchError(f"{name}: unexpected module {module!r} in block {block}")
             out[f"{paths[block]}.{mapped}.{leaf}"] = tensor
