@@ -75,8 +75,7 @@ def test_tiny_budget_study_pairs_every_row_and_teacher_on_fresh_poses(tmp_path):
     teachers = [r for r in results.values() if r["kind"] == "demonstrator"]
     assert sorted(r["config"].get("inputs", "wrench,image") for r in bc) == [
         "wrench,image", "wrench,image,motion", "wrench,image,oracle"]
-    assert {r["config"]["data"]["demonstrator"] for r in teachers} == {
-        "human-like-2", "human-like-2-coarse-sight", "spiral", "human-like-2-clean-labels"}
+    assert {r["config"]["data"]["demonstrator"] for r in teachers} == {"human-like-2"}  # the rows' own teacher
     poses = {tuple(tuple(sorted(e["start_pose"].items())) for e in r["eval"]["episodes"]) for r in [*bc, *teachers]}
     assert len(poses) == 1 and all(r["config"].get("eval_poses") == "fresh" for r in bc)
     page = (out / "report" / "budget.md").read_text()

@@ -133,6 +133,16 @@ def test_rows_matches_a_curves_x_and_keeps_its_baseline(tmp_path, fake_backend):
     assert [c.kind for c in backend.ran].count("baseline") == 1
 
 
+def test_rows_of_the_budget_run_only_the_teachers_those_rows_clone(tmp_path, fake_backend):
+    """A budget teacher's own run is needed only beside a row it taught: --rows 'reference' runs
+    human-like-2 on both connectors, not the spiral or the coarse-sight operator."""
+    backend = fake_backend()
+    run_studies("budget", CPU, Paths(tmp_path), backend, rows=["reference"])
+    teachers = [c for c in backend.ran if c.kind == "demonstrator"]
+    assert {c.data.demonstrator for c in teachers} == {"human-like-2"} and len(teachers) == 2 * len(CPU.seeds)
+    assert {c.inputs for c in backend.ran if c.kind == "bc"} == {"wrench,image"}
+
+
 def test_rows_still_counts_the_done_cells_of_the_other_rows(tmp_path, fake_backend):
     run_studies("heads", CPU, Paths(tmp_path), fake_backend())  # its feedforward row is the sensor study's
     backend = fake_backend()

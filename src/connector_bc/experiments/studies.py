@@ -268,11 +268,14 @@ def _connectors(scale: Scale, state: Mapping[str, Any]) -> list[Entry]:
     return entries
 
 
-def _row_name(role: Mapping[str, Any]) -> str | None:
-    """What ``--rows`` matches: a table's row label, or a curve's x (the demos study's m, so that
-    ``--rows 10,25`` runs its cheap points first); None (a baseline) is always run."""
+def _row_names(role: Mapping[str, Any]) -> list[str] | None:
+    """What ``--rows`` matches: a table's row label, a curve's x (the demos study's m, so that
+    ``--rows 10,25`` runs its cheap points first), or the rows a budget teacher serves (its own
+    run is needed only beside one of them); None (a baseline) is always run."""
+    if "rows" in role:
+        return [str(r) for r in role["rows"]]
     name = role.get("row", role.get("x"))
-    return None if name is None else str(name)
+    return None if name is None else [str(name)]
 
 
 def realism_rows() -> list[tuple[str, str]]:
@@ -459,7 +462,9 @@ def _budget(scale: Scale, state: Mapping[str, Any]) -> list[Entry]:
             taught = dataclasses.replace(data, demonstrator=row.demonstrator)
             for seed in scale.seeds:
                 teacher = DemonstratorCell(taught, trials, seed)
-                teachers.setdefault(teacher.key, Entry(teacher, {"teacher": row.demonstrator, "connector": connector}))
+                served = [r.label for r in BUDGET_ROWS if r.demonstrator == row.demonstrator]
+                teachers.setdefault(teacher.key, Entry(teacher, {"teacher": row.demonstrator, "connector": connector,
+                                                                 "rows": served}))
                 if connector not in row.connectors:
                     continue
                 cell = dataclasses.replace(bc_cell(scale, taught, seed, history=row.history, horizon=10),
@@ -733,7 +738,8 @@ def run_studies(names: Sequence[str] | str, scale: Scale, paths: Paths, backend:
         skipped_rows = 0
         if rows is not None:  # the other rows' cells stay planned (and counted), but are not run
             wanted = {e.cell.key for e in entries
-                      if (row := _row_name(e.role)) is None or any(fnmatch(row, p) for p in rows)}
+                      if (names := _row_names(e.role)) is None
+                      or any(fnmatch(name, p) for name in names for p in rows)}
             skipped_rows = sum(c.key not in wanted for c in missing)
             missing = [c for c in missing if c.key in wanted]
         _log(f"round {round_ + 1}: {len(cells)} cells, {len(cells) - len(missing) - skipped_rows} done, "
