@@ -94,3 +94,23 @@ def test_pretrained_torchvision_weights_without_the_cache_are_one_line_and_exit_
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1
     assert f"{tmp_path}/torch/hub/checkpoints/resnet18-f37072fd.pth" in err[0] and "never downloaded" in err[0]
+
+
+def test_frozen_lite0_trains_only_its_projection_and_the_memo_gives_the_same_features():
+    from connector_bc.policy.lite0 import FROZEN_PROJECTION, LITE0_FEATURES
+
+    backbone = build_vision_backbone(VisionConfig(name="efficientnet_lite0", pretrained="IMAGENET", frozen=True),
+                                     3, 64)
+    trainable = {n for n, p in backbone.named_parameters() if p.requires_grad}
+    assert trainable == {"project.0.weight", "project.0.bias"} and backbone.out_features == 3 * FROZEN_PROJECTION
+    backbone.train()
+    assert not backbone.encoder.training  # ImageNet's batch-norm statistics stay
+    frames = torch.randn(2, 3, 64, 64)
+    features = backbone.frame_features(frames.flatten(0, 1)).view(2, 3, LITE0_FEATURES)
+    with torch.no_grad():
+        from_cache, from_frames = backbone(features), backbone(frames)  # the rollout path: through the memo
+        again = backbone(frames)  # every frame from the memo now
+    torch.testing.assert_close(from_cache, from_frames)
+    torch.testing.assert_close(again, from_frames)
+    with pytest.raises(ValueError, match="only efficientnet_lite0 with pretrained weights"):
+        VisionConfig(name="efficientnet_lite0", frozen=True)

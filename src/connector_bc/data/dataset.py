@@ -156,6 +156,16 @@ class DemoDataset(torch.utils.data.Dataset):
         if len(self._index) == 0:
             raise ValueError(f"{self.store.path}: no {split!r} samples (learn_from={config.learn_from!r})")
         self.sample_weights = self._sample_weights()
+        self.frame_features: np.ndarray | None = None
+
+    def use_frame_features(self, features: np.ndarray) -> None:
+        """Serve ``features`` (T_total + 1, F), a frozen backbone's features of every step's
+        normalised frame and, last, of the zero frame (a missing history step), in place of the
+        images (training/feature_cache.py); they are computed once, so never augmented."""
+        if len(features) != self.store.n_steps + 1:
+            raise ValueError(f"{self.store.path}: {len(features)} cached frame features, expected "
+                             f"{self.store.n_steps + 1} (its {self.store.n_steps} steps and the zero frame)")
+        self.frame_features = features
 
     def _check_column(self, column: str) -> None:
         """An extra input needs its column, recorded in every step of the split."""
@@ -266,15 +276,13 @@ class DemoDataset(torch.utils.data.Dataset):
         if self.config.learn_from == "operator":
             act_mask = act_mask & self._operator[act_idx]  # the policy's own steps are no labels
 
-        images = self._arrays.window("image", obs_idx).astype(np.float32)  # (k, H, W)
-        if self.augmenting:
-            rng = np.random.default_rng([self.config.seed, self.epoch, index])
-            images = augment_history(images, obs_mask, rng, self.config.augment)
-        images = self.stats.normalize_image(images, out=images)
+        if self.frame_features is not None:  # (k, F); the last row is the zero frame's
+            images = self.frame_features[np.where(obs_mask, obs_idx, len(self.frame_features) - 1)]
+        else:
+            images = self._frames(obs_idx, obs_mask, index)
         wrench = self.stats.normalize_wrench(self._arrays.window("wrench", obs_idx).astype(np.float32))  # (k, 6)
         if self._extras:
             wrench = np.concatenate([wrench, self._extra_channels(start, obs_idx, index)], axis=1)  # (k, 6 + d)
-        images[~obs_mask] = 0.0
         wrench[~obs_mask] = 0.0
         action = self._arrays.window("action", act_idx).astype(np.float32)  # (h, 6)
         return {
@@ -284,3 +292,13 @@ class DemoDataset(torch.utils.data.Dataset):
             keys.ACTION: torch.from_numpy(action),
             keys.ACTION_MASK: torch.from_numpy(act_mask),
         }
+
+    def _frames(self, obs_idx: np.ndarray, obs_mask: np.ndarray, index: int) -> np.ndarray:
+        """(k, H, W) normalised, augmented in the training split; a missing step is the zero frame."""
+        images = self._arrays.window("image", obs_idx).astype(np.float32)
+        if self.augmenting:
+            rng = np.random.default_rng([self.config.seed, self.epoch, index])
+            images = augment_history(images, obs_mask, rng, self.config.augment)
+        images = self.stats.normalize_image(images, out=images)
+        images[~obs_mask] = 0.0
+        return images

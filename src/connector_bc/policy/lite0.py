@@ -18,6 +18,14 @@ V2-S, 84.4 %, and V2-M, 78.9 %); the reports say so beside its rows.
 - ``rgb_mean``: the common alternative — the mean of the pretrained RGB filters, repeated over the
   k channels and scaled by 3 / k, so that a stack of k equal frames gives the activation the RGB
   stem gave to a grey image.
+
+**Frozen** (``VisionConfig.frozen``, ``train --frozen``): fine-tuning at 224 px costs 33x the small
+CNN's epoch on one CPU thread (benchmarks/lite0_cost.py), so the ImageNet network can also stay as it
+is: each grey frame goes in as R = G = B through the unchanged RGB stem, its 1280 pooled features
+are computed once (training: once per store frame, cached by training/feature_cache.py; a rollout:
+once per new frame, :class:`FrameFeatureMemo`), and only a per-frame linear projection to
+``FROZEN_PROJECTION`` features, shared over the k frames, is trained. The k projected frames are
+concatenated, oldest first. The cache holds un-augmented frames, so a frozen run does not augment.
 """
 
 from __future__ import annotations
@@ -31,6 +39,10 @@ LITE0_WEIGHTS = "IMAGENET"
 """The only ``pretrained`` value of efficientnet_lite0: the package's ImageNet checkpoint."""
 LITE0_VALUES = 4_694_073
 STEM_INITS: tuple[str, ...] = ("reinit", "rgb_mean")
+LITE0_FEATURES = 1280
+FROZEN_PROJECTION = 64
+"""Trained features per frame of the frozen backbone: 640 over k = 10 frames (the small CNN's
+spatial softmax gives 128 for the whole stack)."""
 
 
 class CheckpointMismatchError(ValueError):
@@ -120,5 +132,73 @@ def adapt_lite0_stem(model: nn.Module, frames: int, stem_init: str) -> None:
     model.conv_stem = new
 
 
-__all__ = ["LITE0_WEIGHTS", "STEM_INITS", "CheckpointMismatchError", "adapt_lite0_stem", "checkpoint_path",
+def checkpoint_sha256(path: Path | None = None) -> str:
+    """The checkpoint file's digest: what a feature cache is computed with."""
+    import hashlib
+
+    return hashlib.sha256((checkpoint_path() if path is None else Path(path)).read_bytes()).hexdigest()
+
+
+class FrameFeatureMemo:
+    """Features of the last frames a rollout showed, by content: the history shifts by one frame a
+    step, so k - 1 of the k frames were seen the step before (one Lite0 pass a step, not k)."""
+
+    def __init__(self, capacity: int = 64) -> None:
+        self.capacity = capacity
+        self._features: dict[bytes, torch.Tensor] = {}
+
+    def __call__(self, frames: torch.Tensor, encode) -> torch.Tensor:
+        """frames (N, H, W) -> (N, F), encoding only the frames not in the memo."""
+        import hashlib
+
+        digests = [hashlib.blake2b(f.detach().cpu().numpy().tobytes(), digest_size=16).digest() for f in frames]
+        new = [i for i, d in enumerate(digests) if d not in self._features]
+        if new:
+            for i, feature in zip(new, encode(frames[new]), strict=True):
+                self._features[digests[i]] = feature
+        while len(self._features) > self.capacity:  # dicts keep insertion order: drop the oldest
+            self._features.pop(next(iter(self._features)))
+        return torch.stack([self._features[d] for d in digests])
+
+
+class Lite0FrozenBackbone(nn.Module):
+    """The frozen ImageNet Lite0 and the trained per-frame projection (module docstring, Frozen).
+
+    ``forward`` takes the normalised frames ``(B, k, H, W)``, or their cached features
+    ``(B, k, 1280)`` (training on a feature cache: the same projection, so the two agree)."""
+
+    def __init__(self, frames: int) -> None:
+        super().__init__()
+        encoder = pretrained_lite0()
+        encoder.reset_classifier(0)
+        encoder.requires_grad_(False)
+        self.encoder = encoder.eval()
+        self.project = nn.Sequential(nn.Linear(LITE0_FEATURES, FROZEN_PROJECTION), nn.ReLU())
+        self.frames = frames
+        self.out_features = frames * FROZEN_PROJECTION
+        self._memo = FrameFeatureMemo()
+
+    def train(self, mode: bool = True) -> Lite0FrozenBackbone:
+        super().train(mode)
+        self.encoder.eval()  # frozen: its batch norms keep ImageNet's statistics
+        return self
+
+    @torch.no_grad()
+    def frame_features(self, frames: torch.Tensor) -> torch.Tensor:
+        """Normalised grey frames (N, H, W) -> (N, 1280), grey as R = G = B."""
+        return self.encoder(frames[:, None].expand(-1, 3, -1, -1))
+
+    def forward(self, images: torch.Tensor) -> torch.Tensor:
+        b, k = images.shape[:2]
+        if images.ndim == 3:  # cached features (B, k, 1280)
+            features = images
+        elif torch.is_grad_enabled():
+            features = self.frame_features(images.flatten(0, 1)).view(b, k, -1)
+        else:  # a rollout or an evaluation: only the new frames go through Lite0
+            features = self._memo(images.flatten(0, 1), self.frame_features).view(b, k, -1)
+        return self.project(features).flatten(1)  # (B, k * 64)
+
+
+__all__ = ["FROZEN_PROJECTION", "LITE0_FEATURES", "FrameFeatureMemo", "Lite0FrozenBackbone", "checkpoint_sha256",
+           "LITE0_WEIGHTS", "STEM_INITS", "CheckpointMismatchError", "adapt_lite0_stem", "checkpoint_path",
            "load_checkpoint", "pretrained_lite0", "timm_state_dict"]

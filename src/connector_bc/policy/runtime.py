@@ -174,7 +174,8 @@ class BCPolicy(nn.Module):
             images = self.normalize_images(images)
         if OBS_MASK in batch:  # missing history steps -> 0 in the normalised space
             keep = batch[OBS_MASK].to(images.dtype)  # (B, k)
-            images = images * keep[:, :, None, None]
+            if images.ndim == 4:  # (B, k, 1280) are a frozen backbone's cached features: the cache
+                images = images * keep[:, :, None, None]  # gives a missing step the zero frame's own
             wrench = wrench * keep[:, :, None]
         return images, wrench
 

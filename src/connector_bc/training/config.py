@@ -39,6 +39,10 @@ class TrainConfig:
     stem_init: Literal["reinit", "rgb_mean"] | None = None
     """efficientnet_lite0 with --pretrained: its first conv for the k frames re-initialised (the
     paper's, default) or the RGB filters' mean scaled by 3 / k."""
+    frozen: bool = False
+    """efficientnet_lite0 with --pretrained IMAGENET: keep the ImageNet network as it is and train a
+    per-frame projection on its features, computed once per store frame and cached beside the
+    store (<store>.features/); no augmentation (policy/lite0.py)."""
     sensor: str | None = None
     """Override the sensor backbone: feedforward | lstm | cnn1d | rocket."""
     head: str | None = None
@@ -151,7 +155,8 @@ class TrainConfig:
             name = getattr(self, part)
             if name is not None:
                 config = dataclasses.replace(config, **{part: dataclasses.replace(getattr(config, part), name=name)})
-        vision = {k: v for k, v in (("pretrained", self.pretrained), ("stem_init", self.stem_init)) if v is not None}
+        vision = {k: v for k, v in (("pretrained", self.pretrained), ("stem_init", self.stem_init),
+                                    ("frozen", self.frozen or None)) if v is not None}
         if vision:  # one replace: VisionConfig checks the weights against the backbone
             config = dataclasses.replace(config, vision=dataclasses.replace(config.vision, **vision))
         if self.inference_steps is not None:

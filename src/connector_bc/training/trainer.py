@@ -8,6 +8,8 @@ the one whose rollout on the validation start poses succeeds most often (ties: l
 
 from __future__ import annotations
 
+import dataclasses
+
 import hashlib
 import json
 import math
@@ -202,6 +204,9 @@ def train_run(cfg: TrainConfig, seed: int, out: Path) -> dict[str, Any]:
     torch.set_num_threads(cfg.threads)
     device = pick_device(cfg.device)
     config = cfg.policy_config()
+    if config.vision.frozen and cfg.augment:  # its features are computed once per store frame
+        print("--frozen: the cached frame features are not augmented (augment off)", flush=True)
+        cfg = dataclasses.replace(cfg, augment=False)
     check_store(cfg.data)
     store = DemoStore.open(cfg.data, mode="r")
     check_image_size(store, config, cfg.data)
@@ -222,6 +227,13 @@ def train_run(cfg: TrainConfig, seed: int, out: Path) -> dict[str, Any]:
     torch.manual_seed(seed)
     np.random.seed(seed)
     policy = BCPolicy(config, train_set.stats).to(device)
+    if config.vision.frozen:
+        from connector_bc.training.feature_cache import frame_features
+
+        features = frame_features(store, policy.network.vision, config.vision.name, config.image_size,
+                                  train_set.stats, progress=cfg.progress)
+        train_set.use_frame_features(features)
+        val_set.use_frame_features(features)
     if base is not None:
         policy.network.load_state_dict(base.network.state_dict())  # its own action statistics with it
     elif hasattr(policy.network, "fit_action_stats"):  # act, diffusion: their papers' action normalisation
