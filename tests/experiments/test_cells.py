@@ -6,7 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from connector_bc.experiments.cells import BCCell, CellTrainConfig, DatasetSpec, cell_from_config, stable_hash
+from connector_bc.experiments.cells import (BCCell, CellContext, CellTrainConfig, DatasetSpec, Paths, cell_from_config,
+                                            stable_hash)
 from connector_bc.experiments.scales import SCALES, get_scale
 from connector_bc.experiments.studies import STUDIES, bc_cell, car_door_108, car_door_300, stride_baseline
 
@@ -51,6 +52,13 @@ def test_key_is_stable_and_depends_only_on_the_config():
     bumped = dataclasses.replace(cell, numerics=2)
     assert bumped.key != cell.key and bumped.config()["numerics"] == 2
     assert cell_from_config(json.loads(json.dumps(bumped.config()))).key == bumped.key
+    # issue 38: a frozen or rgb_mean Lite0 re-keys; the defaults are out of the key
+    assert "frozen" not in cell.config() and "stem_init" not in cell.config()
+    lite0 = dataclasses.replace(cell, vision="efficientnet_lite0", readout=None, pretrained="IMAGENET")
+    frozen = dataclasses.replace(lite0, frozen=True)
+    assert len({lite0.key, frozen.key, dataclasses.replace(lite0, stem_init="rgb_mean").key}) == 3
+    assert cell_from_config(json.loads(json.dumps(frozen.config()))).key == frozen.key
+    assert frozen.train_config(Path("d.zarr"), Path("o"), CellContext(Paths(Path("x")))).policy_config().vision.frozen
 
 
 def test_defaults_are_resolved_so_explicit_and_implicit_configs_share_a_key():

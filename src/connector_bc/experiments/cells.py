@@ -264,6 +264,10 @@ class BCCell:
     numerics: int = NUMERICS_VERSION
     """The training numerics (connector_bc/numerics.py); left out of the key at 1, so today's cells keep
     their keys and a bump re-keys new ones."""
+    stem_init: str = "reinit"
+    """efficientnet_lite0 with pretrained weights: its first conv for k frames (train --stem-init)."""
+    frozen: bool = False
+    """efficientnet_lite0 with pretrained weights: frozen, on cached frame features (train --frozen)."""
     eval_poses: str = "stored"
     """stored: the dataset's J stored test poses (one set for every seed); fresh: ``trials`` poses
     drawn per seed from seed FRESH_SEED + seed (evaluate --seed), the poses of issues 16-18's fresh
@@ -272,7 +276,7 @@ class BCCell:
     NOT_IN_KEY: ClassVar[tuple[str, ...]] = ("latency_steps",)
     DEFAULT_OUT_OF_KEY: ClassVar[dict[str, Any]] = {"policy": "bc", "execution": "first", "inputs": "wrench,image",
                                                     "oracle_noise": "0,0", "eval_poses": "stored",
-                                                    "numerics": 1}
+                                                    "numerics": 1, "stem_init": "reinit", "frozen": False}
     """Fields left out of the key while they hold these values (the cells made before they existed)."""
 
     def config(self) -> dict[str, Any]:
@@ -313,6 +317,8 @@ class BCCell:
             execute += f" demos {self.data.demonstrator}"
         if self.eval_poses != "stored":
             execute += f" {self.trials} fresh poses"
+        if self.pretrained:
+            vision += f" {self.pretrained}" + (" frozen" if self.frozen else f" stem {self.stem_init}")
         return (f"{kind}{vision} {self.sensor} {self.head if self.policy == 'bc' else ''} k={self.history} "
                 f"h={self.horizon}{m}{execute} {d.connector}/{d.setup} {d.grid} {d.image_size}px "
                 f"seed={self.seed}").replace("  ", " ")
@@ -327,6 +333,7 @@ class BCCell:
             head=self.head if self.policy == "bc" else None, policy=self.policy, history=self.history, horizon=self.horizon, epochs=self.epochs, max_demos=self.max_demos,
             select_by=self.select_by, seed=self.seed, trials=0, progress=False, threads=ctx.threads,
             resume=True, device=ctx.device, readout=self.readout, pretrained=self.pretrained,
+            stem_init=self.stem_init if self.pretrained else None, frozen=self.frozen,
             image_size=self.data.image_size, inputs=None if self.inputs == "wrench,image" else self.inputs,
             oracle_noise=tuple(float(v) for v in self.oracle_noise.split(",")) if "oracle" in self.inputs else None)  # fmt: skip
 
