@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from connector_bc.experiments.cells import cell_demonstrator, cell_images, load_results
-from connector_bc.experiments.report import paper_values
+from connector_bc.experiments.report_tables import paper_values
 
 ROWS = ("A", "B", "C", "D", "car_door")
 

@@ -10,7 +10,8 @@ import pytest
 
 from connector_bc.cli import main
 from connector_bc.experiments.cells import Paths
-from connector_bc.experiments.report import paper_values, spearman, write_report
+from connector_bc.experiments.report import write_report
+from connector_bc.experiments.report_tables import paper_values, spearman
 from connector_bc.experiments.scales import SCALES
 from connector_bc.experiments.studies import run_studies
 
@@ -111,7 +112,7 @@ def test_spearman():
     (34.4, 33.3, 5.9, 0.0, "tie"), (34.4, 23.3, 4.2, 10.0, "holds"), (30.0, 34.4, 5.9, 0.0, "tie"),
 ])  # fmt: skip
 def test_feedforward_best_claim_verdicts(ff, other, sigma, margin, verdict):
-    from connector_bc.experiments.report import _claim_best
+    from connector_bc.experiments.components_report import _claim_best
 
     summaries = {"feedforward": {"n": 3, "mu_sr": ff, "sigma_sr": sigma},
                  "lstm": {"n": 3, "mu_sr": other, "sigma_sr": sigma}, "rocket": {"n": 3, "mu_sr": 10.0}}
@@ -119,7 +120,7 @@ def test_feedforward_best_claim_verdicts(ff, other, sigma, margin, verdict):
 
 
 def test_a_feedforward_claim_waits_for_every_row():
-    from connector_bc.experiments.report import _claim_best
+    from connector_bc.experiments.components_report import _claim_best
 
     summaries = {"feedforward": {"n": 3, "mu_sr": 34.4}, "transformer_full": {"n": 3, "mu_sr": 23.3},
                  "transformer_encoder": {"n": 0}}
@@ -132,7 +133,7 @@ def test_a_feedforward_claim_waits_for_every_row():
 
 
 def test_a_flat_demos_curve_does_not_hold_and_says_why():
-    from connector_bc.experiments.report import _claim_demos
+    from connector_bc.experiments.demos_report import _claim_demos
 
     groups = {m: {"n": 3, "median_sr": 100.0} for m in (100, 200, 300)}
     claim = _claim_demos(paper_values(), groups)
@@ -140,7 +141,7 @@ def test_a_flat_demos_curve_does_not_hold_and_says_why():
 
 
 def test_the_demonstrator_note_compares_each_cell_with_its_profiles_default():
-    from connector_bc.experiments.report import demonstrator_note
+    from connector_bc.experiments.report_notes import demonstrator_note
 
     def cell(demonstrator, realism=None):
         data = {"demonstrator": demonstrator} | ({"realism": realism} if realism else {})
@@ -155,7 +156,7 @@ def test_the_demonstrator_note_compares_each_cell_with_its_profiles_default():
 
 
 def test_table_iv_claims_average_the_papers_rows_and_show_the_car_door_beside():
-    from connector_bc.experiments.report import _claim_connectors, _claim_speed
+    from connector_bc.experiments.connectors_report import _claim_connectors, _claim_speed
 
     paper = paper_values()
 

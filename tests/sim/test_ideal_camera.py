@@ -8,7 +8,7 @@ import math
 import mujoco
 import numpy as np
 
-from connector_bc.experiments.report import images_note
+from connector_bc.experiments.report_notes import images_note
 from connector_bc.sim.env import ConnectorInsertionEnv
 from connector_bc.sim.webcam import IMAGE_FORMAT, image_format, to_gray
 

@@ -7,7 +7,9 @@
 - :mod:`~connector_bc.experiments.studies`: the studies as stages of cells, and the runner.
 - :mod:`~connector_bc.experiments.backends`: a local process pool or Ray tasks.
 - :mod:`~connector_bc.experiments.report`: tables (with the paper's numbers beside them), CSV,
-  figures, the claims, and one HTML page. The paper's numbers are data: ``paper_values.toml``.
+  figures, the claims, and one HTML page; each kind of page renders in its own ``*_report.py``
+  (``report.RENDERERS``), on the shared pieces of ``report_tables.py``. The paper's numbers are
+  data: ``paper_values.toml``.
 
 Heavy modules (torch, MuJoCo, Ray, matplotlib) are imported inside the functions that need them.
 """

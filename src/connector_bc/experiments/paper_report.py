@@ -18,7 +18,9 @@ from pathlib import Path
 from typing import Any
 
 from connector_bc.experiments.baseline_table import BASELINES_FOLDER, baselines_table, load_baselines
-from connector_bc.experiments.report import PAGE_CSS, Claim, Column, StudyReport, Table, paper_values, write_report
+from connector_bc.experiments.report import write_report
+from connector_bc.experiments.report_index import PAGE_CSS
+from connector_bc.experiments.report_tables import Claim, Column, StudyReport, Table, paper_values
 
 HEADLINE = {"mu_sr", "sigma_sr", "seeds", "mu_sr_k", "sigma_sr_k", "seeds_k", "mu_sr_h", "sigma_sr_h", "seeds_h",
             "median_sr", "min_sr", "max_sr", "t_ratio", "seconds_per_cell"}

@@ -3,9 +3,10 @@ the paper's claims (:class:`Claim`), one study's page (:class:`StudyReport`), th
 figure helper and the paper's colours, the paired test of two rows and the x-y table of the realism
 and calibration studies.
 
-``report.py`` (the study pages and the index) and the pages that build on it (``realism_report.py``,
-``budget_report.py``) import them from here, so that none of them imports another to reach them;
-``report.py`` re-exports every name it did before.
+Every study page (``components_report.py``, ``history_report.py``, ``demos_report.py``,
+``connectors_report.py``, ``mse_report.py``, ``policies_report.py``, ``realism_report.py``,
+``budget_report.py``), the HTML index (``report_index.py``) and the writer (``report.py``) import
+them from here, so that no page imports another to reach them.
 """
 
 from __future__ import annotations
@@ -121,6 +122,11 @@ def _claim(paper: Mapping[str, Any], cid: str, verdict: str, detail: str) -> Cla
 
 def _seeds(s: Mapping[str, Any], expected: int) -> str:
     return f"{s.get('n', 0)}/{expected}"
+
+
+def _complete(points: Mapping[Any, Mapping[str, Any]]) -> dict[Any, Mapping[str, Any]]:
+    """The points (rows, x values) with at least one finished cell: the ones a claim can judge."""
+    return {x: s for x, s in points.items() if s.get("n")}
 
 
 def spearman(x: Sequence[float], y: Sequence[float]) -> float:
