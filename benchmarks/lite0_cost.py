@@ -23,12 +23,15 @@ SAMPLES_PER_EPOCH = 11_900
 STORE_FRAMES = 12_795  # car_door_108 under hardware: 118 episodes
 
 
-def _policy(vision: str, image_size: int, pretrained: str | None):
+def _policy(vision: str, image_size: int, pretrained: str | None, frozen: bool = False):
+    import dataclasses
+
     from connector_bc.policy.presets import get_preset
     from connector_bc.policy.runtime import BCPolicy
 
     config = get_preset("cpu")
-    config.vision.name, config.vision.pretrained, config.image_size = vision, pretrained, image_size
+    config.vision = dataclasses.replace(config.vision, name=vision, pretrained=pretrained, frozen=frozen)
+    config.image_size = image_size
     return BCPolicy(config)
 
 
@@ -61,6 +64,8 @@ def frame_feature_ms(steps: int, batch: int = 16) -> float:
 
 
 def main() -> None:
+    from connector_bc.data import keys
+
     parser = argparse.ArgumentParser()
     parser.add_argument("--steps", type=int, default=5)
     args = parser.parse_args()
@@ -71,12 +76,17 @@ def main() -> None:
     small = train_step_ms(_policy("small_cnn", 96, None), _batch(10, 10, 96, batch_size), args.steps * 4)
     lite0 = train_step_ms(_policy("efficientnet_lite0", 224, "IMAGENET"), _batch(10, 10, 224, batch_size), args.steps)
     feature = frame_feature_ms(args.steps)
+    cached = _batch(10, 10, 224, batch_size)
+    cached[keys.OBS_IMAGES] = torch.randn(batch_size, 10, 1280)  # what the feature cache serves
+    frozen = train_step_ms(_policy("efficientnet_lite0", 224, "IMAGENET", frozen=True), cached, args.steps * 4)
     print(f"{'row':42s} {'ms/step':>9s} {'s/epoch':>9s} {'x small_cnn':>12s}")
     print(f"{'small_cnn 96 px, fine-tuned (cpu preset)':42s} {small:9.1f} {small * steps_per_epoch / 1e3:9.0f} {1:12.1f}")
     print(f"{'efficientnet_lite0 224 px, fine-tuned':42s} {lite0:9.1f} {lite0 * steps_per_epoch / 1e3:9.0f} "
           f"{lite0 / small:12.1f}")
     print(f"{'efficientnet_lite0 224 px, one frame frozen':42s} {feature:9.1f} "
           f"{feature * STORE_FRAMES / 1e3:9.0f} (once per store: the feature cache)")
+    print(f"{'efficientnet_lite0 224 px, frozen, cached':42s} {frozen:9.1f} {frozen * steps_per_epoch / 1e3:9.0f} "
+          f"{frozen / small:12.1f}")
 
 
 if __name__ == "__main__":
