@@ -1,36 +1,14 @@
-"""A study driver for test_backends: one fake cell on the local pool, SIGTERM handled as the
-drivers handle it. The cell writes `started` with its pid, waits, and writes `interrupted` when
-SIGINT reaches it."""
+"""A study driver for test_backends: one fake cell (stop_helpers.WaitingCell) on the local pool,
+SIGTERM handled as the drivers handle it."""
 
 from __future__ import annotations
 
-import os
 import signal
 import sys
-import time
-from dataclasses import dataclass
 from pathlib import Path
 
-
-@dataclass
-class WaitingCell:
-    key: str
-    flags: str
-    seed: int = 0
-    kind: str = "fake"
-
-    def config(self) -> dict:
-        return {}
-
-    def run(self, ctx) -> dict:
-        flags = Path(self.flags)
-        (flags / "started").write_text(str(os.getpid()))
-        try:
-            time.sleep(60)
-        except KeyboardInterrupt:
-            (flags / "interrupted").write_text("yes")
-            raise
-        return {}
+sys.path.insert(0, str(Path(__file__).parent))  # the spawned worker unpickles WaitingCell from here
+from stop_helpers import WaitingCell  # noqa: E402  (the cell's class must come from an importable module)
 
 
 def main(flags: str) -> None:
@@ -46,7 +24,4 @@ def main(flags: str) -> None:
 
 
 if __name__ == "__main__":
-    sys.path.insert(0, str(Path(__file__).parent))  # the spawned worker unpickles WaitingCell from here
-    from sigterm_driver import main as _main  # the cell's class must come from an importable module
-
-    _main(sys.argv[1])
+    main(sys.argv[1])
