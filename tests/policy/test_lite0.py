@@ -112,5 +112,5 @@ def test_frozen_lite0_trains_only_its_projection_and_the_memo_gives_the_same_fea
         again = backbone(frames)  # every frame from the memo now
     torch.testing.assert_close(from_cache, from_frames)
     torch.testing.assert_close(again, from_frames)
-    with pytest.raises(ValueError, match="only efficientnet_lite0 with pretrained weights"):
-        VisionConfig(name="efficientnet_lite0", frozen=True)
+    with pytest.raises(ValueError, match="only efficientnet_lite0 can be frozen"):
+        VisionConfig(name="small_cnn", frozen=True)

@@ -50,9 +50,14 @@ def test_the_cache_is_refused_for_another_backbone_store_or_normalisation(tmp_pa
     stats = DemoDataset(store, "train", SamplerConfig(history=2, horizon=2)).stats
     frame_features(store, frozen, "efficientnet_lite0", 32, stats, progress=False)
     path = next(cache_dir(store).glob("*.npy"))
-    for key, field in ((cache_key(other, "efficientnet_lite0", 32, stats), "store"),
-                       (cache_key(store, "resnet18", 32, stats), "backbone"),
-                       (cache_key(store, "efficientnet_lite0", 64, stats), "image_size")):
+    weights = frozen.weights_digest()
+    torch.manual_seed(0)
+    random_init = build_vision_backbone(VisionConfig(name="efficientnet_lite0", frozen=True), 2, 32)
+    for key, field in ((cache_key(other, "efficientnet_lite0", weights, 32, stats), "store"),
+                       (cache_key(store, "resnet18", weights, 32, stats), "backbone"),
+                       (cache_key(store, "efficientnet_lite0", random_init.weights_digest(), 32, stats),
+                        "weights_sha256"),
+                       (cache_key(store, "efficientnet_lite0", weights, 64, stats), "image_size")):
         with pytest.raises(FeatureCacheMismatchError, match=f"field {field} is") as err:
             load_features(path, key)
         assert "\n" not in str(err.value)
@@ -60,7 +65,7 @@ def test_the_cache_is_refused_for_another_backbone_store_or_normalisation(tmp_pa
     moved["store_digest"] = "0" * 64  # the same path, other frames (a store collected again)
     path.with_suffix(".json").write_text(json.dumps(moved))
     with pytest.raises(FeatureCacheMismatchError, match="field store_digest is"):
-        load_features(path, cache_key(store, "efficientnet_lite0", 32, stats))
+        load_features(path, cache_key(store, "efficientnet_lite0", weights, 32, stats))
 
 
 def test_a_dataset_refuses_features_of_another_length(tmp_path):

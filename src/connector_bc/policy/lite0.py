@@ -21,7 +21,8 @@ V2-S, 84.4 %, and V2-M, 78.9 %); the reports say so beside its rows.
 
 **Frozen** (``VisionConfig.frozen``, ``train --frozen``): fine-tuning at 224 px costs 33x the small
 CNN's epoch on one CPU thread (benchmarks/lite0_cost.py), so the ImageNet network can also stay as it
-is: each grey frame goes in as R = G = B through the unchanged RGB stem, its 1280 pooled features
+is (or, as a control for what ImageNet's features add, stay at its random init): each grey frame
+goes in as R = G = B through the unchanged RGB stem, its 1280 pooled features
 are computed once (training: once per store frame, cached by training/feature_cache.py; a rollout:
 once per new frame, :class:`FrameFeatureMemo`), and only a per-frame linear projection to
 ``FROZEN_PROJECTION`` features, shared over the k frames, is trained. The k projected frames are
@@ -132,13 +133,6 @@ def adapt_lite0_stem(model: nn.Module, frames: int, stem_init: str) -> None:
     model.conv_stem = new
 
 
-def checkpoint_sha256(path: Path | None = None) -> str:
-    """The checkpoint file's digest: what a feature cache is computed with."""
-    import hashlib
-
-    return hashlib.sha256((checkpoint_path() if path is None else Path(path)).read_bytes()).hexdigest()
-
-
 class FrameFeatureMemo:
     """Features of the last frames a rollout showed, by content: the history shifts by one frame a
     step, so k - 1 of the k frames were seen the step before (one Lite0 pass a step, not k)."""
@@ -167,9 +161,12 @@ class Lite0FrozenBackbone(nn.Module):
     ``forward`` takes the normalised frames ``(B, k, H, W)``, or their cached features
     ``(B, k, 1280)`` (training on a feature cache: the same projection, so the two agree)."""
 
-    def __init__(self, frames: int) -> None:
+    def __init__(self, frames: int, pretrained: bool = True) -> None:
         super().__init__()
-        encoder = pretrained_lite0()
+        import timm
+
+        # random init frozen: the control for what ImageNet's features add (random conv features)
+        encoder = pretrained_lite0() if pretrained else timm.create_model("efficientnet_lite0", pretrained=False)
         encoder.reset_classifier(0)
         encoder.requires_grad_(False)
         self.encoder = encoder.eval()
@@ -182,6 +179,16 @@ class Lite0FrozenBackbone(nn.Module):
         super().train(mode)
         self.encoder.eval()  # frozen: its batch norms keep ImageNet's statistics
         return self
+
+    def weights_digest(self) -> str:
+        """SHA-256 of the frozen encoder's tensors: what its cached features were computed with."""
+        import hashlib
+
+        digest = hashlib.sha256()
+        for name, tensor in self.encoder.state_dict().items():
+            digest.update(name.encode())
+            digest.update(tensor.detach().cpu().contiguous().numpy().tobytes())
+        return digest.hexdigest()
 
     @torch.no_grad()
     def frame_features(self, frames: torch.Tensor) -> torch.Tensor:
@@ -199,6 +206,6 @@ class Lite0FrozenBackbone(nn.Module):
         return self.project(features).flatten(1)  # (B, k * 64)
 
 
-__all__ = ["FROZEN_PROJECTION", "LITE0_FEATURES", "FrameFeatureMemo", "Lite0FrozenBackbone", "checkpoint_sha256",
+__all__ = ["FROZEN_PROJECTION", "LITE0_FEATURES", "FrameFeatureMemo", "Lite0FrozenBackbone",
            "LITE0_WEIGHTS", "STEM_INITS", "CheckpointMismatchError", "adapt_lite0_stem", "checkpoint_path",
            "load_checkpoint", "pretrained_lite0", "timm_state_dict"]

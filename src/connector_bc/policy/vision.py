@@ -87,8 +87,9 @@ class VisionConfig:
     pretrained RGB filters' mean over k, scaled by 3 / k (policy/lite0.py)."""
 
     frozen: bool = False
-    """efficientnet_lite0 with pretrained weights only: the ImageNet network is not trained; each
-    frame's features are computed once and a per-frame projection is trained (policy/lite0.py)."""
+    """efficientnet_lite0 only: the network (ImageNet's, or its random init as a control) is not
+    trained; each frame's features are computed once and a per-frame projection is trained
+    (policy/lite0.py)."""
 
     OPTIONAL_KEYS: ClassVar[tuple[str, ...]] = ("strides", "stem_init", "frozen")
     """Keys a checkpoint written before they existed may lack (policy/checkpoint.py)."""
@@ -109,9 +110,8 @@ class VisionConfig:
                              + (f"known: {', '.join(spec.weights)}" if spec.weights else "set pretrained=None"))
         if self.stem_init not in ("reinit", "rgb_mean"):
             raise ValueError(f"unknown stem_init {self.stem_init!r}; known: reinit, rgb_mean")
-        if self.frozen and (self.name != "efficientnet_lite0" or self.pretrained is None):
-            raise ValueError(f"frozen: only efficientnet_lite0 with pretrained weights (IMAGENET) can be frozen, "
-                             f"not {self.name} with pretrained={self.pretrained}")
+        if self.frozen and self.name != "efficientnet_lite0":
+            raise ValueError(f"frozen: only efficientnet_lite0 can be frozen (policy/lite0.py), not {self.name}")
 
 
 def _build_torchvision(cfg: VisionConfig, frames: int, image_size: int) -> VisionBackbone:
@@ -126,7 +126,7 @@ def _build_lite0(cfg: VisionConfig, frames: int, image_size: int) -> VisionBackb
     if cfg.frozen:
         from connector_bc.policy.lite0 import Lite0FrozenBackbone
 
-        return Lite0FrozenBackbone(frames)
+        return Lite0FrozenBackbone(frames, pretrained=cfg.pretrained is not None)
     return Lite0Backbone(cfg, frames)
 
 

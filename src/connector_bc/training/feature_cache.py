@@ -8,7 +8,7 @@ every seed trains the projection and the rest of the policy only.
 A cache file holds ``(T_total + 1, 1280)`` float32: every step's normalised frame, then the zero
 frame that stands for a missing history step. Its sidecar JSON is the :class:`FeatureCacheKey`,
 and a cache is served only when every field matches the request: the backbone and the digest of
-its weights file, the image size, the store's path and content (its episodes' SHA-256 checksums),
+its frozen weights (ImageNet's, or a seed's random init), the image size, the store's path and content (its episodes' SHA-256 checksums),
 the image normalisation the frames went in with, and the numerics version. Anything else is
 recomputed, never served: another backbone's or store's features would train silently on the
 wrong inputs.
@@ -61,11 +61,10 @@ def store_digest(store) -> str:
     return digest.hexdigest()
 
 
-def cache_key(store, backbone: str, image_size: int, stats) -> FeatureCacheKey:
+def cache_key(store, backbone: str, weights_sha256: str, image_size: int, stats) -> FeatureCacheKey:
     from connector_bc.numerics import NUMERICS_VERSION
-    from connector_bc.policy.lite0 import checkpoint_sha256
 
-    return FeatureCacheKey(backbone=backbone, weights_sha256=checkpoint_sha256(), image_size=int(image_size),
+    return FeatureCacheKey(backbone=backbone, weights_sha256=weights_sha256, image_size=int(image_size),
                            store=str(Path(store.path).resolve()), store_digest=store_digest(store),
                            image_mean=float(stats.image_mean), image_std=float(stats.image_std),
                            numerics=NUMERICS_VERSION)
@@ -114,7 +113,7 @@ def frame_features(store, backbone: torch.nn.Module, backbone_name: str, image_s
                    progress: bool = True) -> np.ndarray:
     """The store's cached features under this key, computed and written first if missing. The
     file is written to a temporary name and renamed, so an interrupted pass leaves no cache."""
-    key = cache_key(store, backbone_name, image_size, stats)
+    key = cache_key(store, backbone_name, backbone.weights_digest(), image_size, stats)
     folder = cache_dir(store)
     path = folder / f"{key.file_stem()}.npy"
     if path.is_file():
