@@ -143,6 +143,25 @@ def test_rows_of_the_budget_run_only_the_teachers_those_rows_clone(tmp_path, fak
     assert {c.inputs for c in backend.ran if c.kind == "bc"} == {"wrench,image"}
 
 
+def test_the_pretrained_studys_cpu_preset_row_is_the_budgets_reference_cell():
+    """Issue 38: one cell serves both studies, on the same fresh poses; on a CPU the Lite0 rows
+    are the frozen ones, at 224 px; the paper scale adds the fine-tuned rows."""
+    from connector_bc.experiments.studies import STUDIES
+
+    def cells(study, scale):
+        return [(e.role, e.cell) for e in STUDIES[study].stages[0](scale, {"derived": {}})]
+
+    pretrained = cells("pretrained", CPU)
+    reference = {c.key for role, c in cells("budget", CPU) if role.get("row") == "reference"}
+    assert {c.key for role, c in pretrained if role["row"] == "cpu preset"} == reference and len(reference) == 6
+    lite0 = [c for role, c in pretrained if role["row"] != "cpu preset"]
+    assert {(c.vision, c.frozen, c.data.image_size, c.eval_poses, c.trials) for c in lite0} == {
+        ("efficientnet_lite0", True, 224, "fresh", 100)}
+    assert {c.pretrained for c in lite0} == {"IMAGENET", None} and len(lite0) == 2 * 2 * 3
+    paper = {role["row"] for role, _ in cells("pretrained", SCALES["paper"])}
+    assert "Lite0 ImageNet fine-tuned" in paper and len(paper) == 6
+
+
 def test_rows_still_counts_the_done_cells_of_the_other_rows(tmp_path, fake_backend):
     run_studies("heads", CPU, Paths(tmp_path), fake_backend())  # its feedforward row is the sensor study's
     backend = fake_backend()

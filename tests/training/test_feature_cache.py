@@ -51,8 +51,11 @@ def test_the_cache_is_refused_for_another_backbone_store_or_normalisation(tmp_pa
     frame_features(store, frozen, "efficientnet_lite0", 32, stats, progress=False)
     path = next(cache_dir(store).glob("*.npy"))
     weights = frozen.weights_digest()
-    torch.manual_seed(0)
+    torch.manual_seed(5)
     random_init = build_vision_backbone(VisionConfig(name="efficientnet_lite0", frozen=True), 2, 32)
+    torch.manual_seed(6)  # one random draw for every training seed: one cache per store
+    assert build_vision_backbone(VisionConfig(name="efficientnet_lite0", frozen=True), 2, 32).weights_digest() == \
+        random_init.weights_digest()
     for key, field in ((cache_key(other, "efficientnet_lite0", weights, 32, stats), "store"),
                        (cache_key(store, "resnet18", weights, 32, stats), "backbone"),
                        (cache_key(store, "efficientnet_lite0", random_init.weights_digest(), 32, stats),

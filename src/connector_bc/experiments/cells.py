@@ -317,8 +317,8 @@ class BCCell:
             execute += f" demos {self.data.demonstrator}"
         if self.eval_poses != "stored":
             execute += f" {self.trials} fresh poses"
-        if self.pretrained:
-            vision += f" {self.pretrained}" + (" frozen" if self.frozen else f" stem {self.stem_init}")
+        if self.pretrained or self.frozen:
+            vision += f" {self.pretrained or 'random init'}" + (" frozen" if self.frozen else f" stem {self.stem_init}")
         return (f"{kind}{vision} {self.sensor} {self.head if self.policy == 'bc' else ''} k={self.history} "
                 f"h={self.horizon}{m}{execute} {d.connector}/{d.setup} {d.grid} {d.image_size}px "
                 f"seed={self.seed}").replace("  ", " ")

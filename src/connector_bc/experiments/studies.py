@@ -474,6 +474,32 @@ def _budget(scale: Scale, state: Mapping[str, Any]) -> list[Entry]:
     return entries + list(teachers.values())
 
 
+def _pretrained(scale: Scale, state: Mapping[str, Any]) -> list[Entry]:
+    """Issue 38's comparison (experiments/pretrained.py): each row on the car door and D under
+    ``hardware``, on the budget's fresh poses per seed; fine-tuned Lite0 rows at the paper scale only.
+    The tiny scale keeps its own image size (a smoke test)."""
+    from connector_bc.experiments.pretrained import PRETRAINED_ROWS
+
+    scale = policies_scale(scale)
+    state["derived"]["realism"] = scale.realism
+    trials = budget_trials(scale)
+    entries = []
+    for connector, data in policy_datasets(scale):
+        for row in PRETRAINED_ROWS:
+            if row.gpu_only and scale.name != "paper":
+                continue
+            size = row.image_size if row.image_size is not None and scale.name != "tiny" else data.image_size
+            spec = dataclasses.replace(data, image_size=size)
+            for seed in scale.seeds:
+                cell = bc_cell(scale, spec, seed, vision=row.vision, history=10, horizon=10)
+                if row.vision != "small_cnn":
+                    cell = dataclasses.replace(cell, readout=None, pretrained=row.pretrained, frozen=row.frozen,
+                                               stem_init=row.stem_init)
+                cell = dataclasses.replace(cell, trials=trials, eval_poses="fresh")
+                entries.append(Entry(cell, {"row": row.label, "connector": connector}))
+    return entries
+
+
 class StageBlocked(Exception):
     """A stage needs results of an earlier stage that are not all there (a cell failed)."""
 
@@ -498,10 +524,13 @@ STUDIES: dict[str, Study] = {
                        "profile)", "execution", (_execution,)),
     "budget": Study("budget", "Error budget: what BC sees, what it imitates, and label noise (car door and D, "
                     "hardware profile, fresh poses)", "budget", (_budget,)),
+    "pretrained": Study("pretrained", "The ImageNet EfficientNet-Lite0 against random init and the cpu preset "
+                        "(car door and D, hardware profile, fresh poses)", "pretrained", (_pretrained,)),
 }
 PAPER_ORDER: tuple[str, ...] = ("backbones", "history-horizon", "sensor", "heads", "demos", "connectors",
                                 "mse-vs-success")
-STUDY_NAMES: tuple[str, ...] = (*PAPER_ORDER, "realism", "calibration", "policies", "execution", "budget", "paper")
+STUDY_NAMES: tuple[str, ...] = (*PAPER_ORDER, "realism", "calibration", "policies", "execution", "budget",
+                                "pretrained", "paper")
 
 
 def resolve_studies(name: str) -> list[Study]:
@@ -553,7 +582,7 @@ def _model_family(policy: str, vision: str, image_size: int) -> str:
 
 
 def _cell_family(cell: BCCell) -> str:
-    return _model_family(cell.policy, cell.vision, cell.data.image_size)
+    return _model_family(cell.policy, cell.vision + (" frozen" if cell.frozen else ""), cell.data.image_size)
 
 
 @dataclass(frozen=True)
@@ -577,8 +606,9 @@ def _timed_cells(paths: Paths) -> list[TimedCell]:
         config = result.get("config", {})
         try:
             cost = _recorded_cost(result)
-            family = None if cost is None else _model_family(
-                config.get("policy", "bc"), config["vision"], int(config["data"]["image_size"]))
+            family = None if cost is None else _model_family(  # a frozen backbone trains at another cost
+                config.get("policy", "bc"), config["vision"] + (" frozen" if config.get("frozen") else ""),
+                int(config["data"]["image_size"]))
             run = _run_key(result, path.stem)
             # an execution mode evaluates a run that its first-mode cell trained (fresh or stored
             # poses alike train their own: the run key leaves the test poses out)

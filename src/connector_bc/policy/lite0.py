@@ -41,6 +41,8 @@ LITE0_WEIGHTS = "IMAGENET"
 LITE0_VALUES = 4_694_073
 STEM_INITS: tuple[str, ...] = ("reinit", "rgb_mean")
 LITE0_FEATURES = 1280
+RANDOM_INIT_SEED = 0
+"""A frozen random-init encoder's draw, the same for every training seed (Lite0FrozenBackbone)."""
 FROZEN_PROJECTION = 64
 """Trained features per frame of the frozen backbone: 640 over k = 10 frames (the small CNN's
 spatial softmax gives 128 for the whole stack)."""
@@ -165,8 +167,12 @@ class Lite0FrozenBackbone(nn.Module):
         super().__init__()
         import timm
 
-        # random init frozen: the control for what ImageNet's features add (random conv features)
-        encoder = pretrained_lite0() if pretrained else timm.create_model("efficientnet_lite0", pretrained=False)
+        if pretrained:
+            encoder = pretrained_lite0()
+        else:  # the control for what ImageNet's features add: random conv features, one draw for every
+            with torch.random.fork_rng(devices=[]):  # seed, so that one feature cache serves a store
+                torch.manual_seed(RANDOM_INIT_SEED)
+                encoder = timm.create_model("efficientnet_lite0", pretrained=False)
         encoder.reset_classifier(0)
         encoder.requires_grad_(False)
         self.encoder = encoder.eval()
