@@ -24,6 +24,7 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from collections.abc import Callable
 from typing import Annotated, Any, Literal
 
 import numpy as np
@@ -35,25 +36,39 @@ from connector_bc.rollout import run_episode
 Robot = Annotated[URConfig, tyro.conf.OmitArgPrefixes]
 
 
-@dataclass
-class RunArgs:
-    """Run a policy on a real UR in force mode (Ctrl-C stops safely)."""
+# kw_only: the shared fields come first, and a subclass may still add required ones (--policy)
+@dataclass(kw_only=True)
+class SessionArgs:
+    """What every session on the UR names: the arm, the connector in its setup, and the camera."""
 
-    policy: str
-    """A trained run PATH, or blind, stride, spiral (the scripted expert needs the twin's privileged info)."""
     robot: Robot
-    out: Path = Path("runs/robot")
-    """Writes OUT/runlog.zarr (every step) and OUT/result.json; must not hold a run log yet."""
     connector: str = "car_door"
     setup: str = "car_door"
-    trials: int = 10
-    seed: int = 0
-    """Start poses: uniformly random from this seed, the same poses as `evaluate --seed`."""
     camera: CameraConfig = field(default_factory=CameraConfig)
+
+
+@dataclass(kw_only=True)
+class RolloutArgs(SessionArgs):
+    """What `run` and `improve` add, both rolling a policy out: a camera-less run, and what a
+    safety stop ends."""
+
     no_camera: bool = False
     """Run without a camera (blind policies and baselines): the image is zeros."""
     continue_after_stop: bool = False
     """Go on to the next pose after a safety stop (deadline, damage, workspace) instead of ending."""
+
+
+@dataclass(kw_only=True)
+class RunArgs(RolloutArgs):
+    """Run a policy on a real UR in force mode (Ctrl-C stops safely)."""
+
+    policy: str
+    """A trained run PATH, or blind, stride, spiral (the scripted expert needs the twin's privileged info)."""
+    out: Path = Path("runs/robot")
+    """Writes OUT/runlog.zarr (every step) and OUT/result.json; must not hold a run log yet."""
+    trials: int = 10
+    seed: int = 0
+    """Start poses: uniformly random from this seed, the same poses as `evaluate --seed`."""
     runtime: Literal["torch", "onnx"] = "torch"
     """Run a trained policy's network in torch or in onnxruntime (steadier under load: the README
     measured a worst step of 334 ms in torch on a loaded machine, 8.7 ms in onnxruntime)."""
@@ -65,15 +80,12 @@ class RunArgs:
     the clamp applies to BC + residual."""
 
 
-@dataclass
-class RecordArgs:
+@dataclass(kw_only=True)
+class RecordArgs(SessionArgs):
     """Record teleoperated demonstrations on a real UR with the SpaceMouse."""
 
     out: Path
     """The demo store (created, or continued with --resume)."""
-    robot: Robot
-    connector: str = "car_door"
-    setup: str = "car_door"
     grid: str | None = "3,6,6"
     """Training grid m_axial,m_x,m_y (paper: 3,6,6 = 108); or give --demos M."""
     demos: int | None = None
@@ -84,11 +96,10 @@ class RecordArgs:
     max_steps: int = 600
     """Steps per attempt (30 s): a human needs longer than a policy."""
     resume: bool = False
-    camera: CameraConfig = field(default_factory=CameraConfig)
 
 
-@dataclass
-class ImproveArgs:
+@dataclass(kw_only=True)
+class ImproveArgs(RolloutArgs):
     """Roll a policy out on a real UR with the SpaceMouse as a gate (HG-DAgger) and record the
     corrections: a deflection takes over at once, 0.5 s of rest hands back (docs/real_robot.md)."""
 
@@ -97,24 +108,17 @@ class ImproveArgs:
     data: Path
     """The store the corrections go to (source intervention, a per-step actor column). Created as a
     copy of the run's dataset when it does not exist; the run's own store is never written."""
-    robot: Robot
     out: Path = Path("runs/robot-improve")
     """Writes OUT/result.json (every rollout, its operator steps and take-overs)."""
-    connector: str = "car_door"
-    setup: str = "car_door"
     episodes: int = 10
     """Gated rollouts, from fresh tolerance-region poses (never the store's test poses)."""
     seed: int = 0
     round: int = 1
     """Which round these poses are for (a new round draws new poses)."""
-    camera: CameraConfig = field(default_factory=CameraConfig)
-    no_camera: bool = False
     deadzone: float = 0.1
     """A deflection beyond this fraction of full scale, on any axis, takes over."""
     rest_s: float = 0.5
     """This long with the puck at rest hands back to the policy, s."""
-    continue_after_stop: bool = False
-    """Go on to the next pose after a safety stop instead of ending."""
 
 
 @dataclass
@@ -133,11 +137,12 @@ def connect_robot(config: URConfig, spec: Any, camera: Any | None, image_size: i
     return URRobot.connect(config, spec=spec, camera=camera, image_size=image_size)
 
 
-def _camera_and_robot(args: Any, config: URConfig, spec: Any, image_size: int) -> tuple[Any | None, Any]:
-    """The camera (unless --no-camera) and the connected robot of `robot run` and `robot improve`;
-    a robot that fails to connect closes the camera first."""
-    camera = None if args.no_camera else open_camera(
-        dataclasses.replace(args.camera, image_size=image_size, max_age=config.period))
+def _camera_and_robot(camera_config: CameraConfig | None, config: URConfig, spec: Any,
+                      image_size: int) -> tuple[Any | None, Any]:
+    """The camera (none for ``camera_config`` None: --no-camera) and the connected robot of every
+    session; a robot that fails to connect closes the camera first."""
+    camera = None if camera_config is None else open_camera(
+        dataclasses.replace(camera_config, image_size=image_size, max_age=config.period))
     try:
         return camera, connect_robot(config, spec, camera, image_size)
     except BaseException:
@@ -170,6 +175,21 @@ def warn_if_slow(controller: Any, image_size: int, deadline: float, steps: int) 
               file=sys.stderr)
     controller.reset()
     return latency
+
+
+def _until_stopped(episodes: Callable[[], int], robot: Any, teleop: Any | None = None) -> int:
+    """Run a session's episode loop and return its exit code; Ctrl-C ends it with 130. Either way
+    the robot leaves force mode (and ``teleop``, the SpaceMouse, is released) before anything is
+    written."""
+    try:
+        return episodes()
+    except KeyboardInterrupt:
+        print("interrupted; the robot is out of force mode", file=sys.stderr)
+        return 130
+    finally:
+        robot.close()
+        if teleop is not None:
+            teleop.close()
 
 
 def run(argv: list[str], prog: str) -> int:
@@ -215,11 +235,11 @@ def run(argv: list[str], prog: str) -> int:
     warn_if_slow(controller, image_size, config.deadline, args.warmup_steps)
     loop = config.loop_config(spec)
     poses = random_start_poses(spec, args.trials, args.seed)
-    camera, robot = _camera_and_robot(args, config, spec, image_size)
+    camera, robot = _camera_and_robot(None if args.no_camera else args.camera, config, spec, image_size)
     episodes: list[dict[str, Any]] = []
     stops: dict[str, int] = {}
-    code = 0
-    try:
+
+    def trials() -> int:  # the exit code: 0, 3 (a safety stop) or 130 (interrupted)
         args.out.mkdir(parents=True, exist_ok=True)
         log = RunLog(args.out / "runlog.zarr", image_size,
                      attrs={"connector": spec.name, "setup": args.setup, "policy": args.policy, "seed": args.seed,
@@ -247,13 +267,10 @@ def run(argv: list[str], prog: str) -> int:
                 stops[result.stop_reason] = stops.get(result.stop_reason, 0) + 1
                 if result.stop_reason == "interrupted" or not args.continue_after_stop:
                     print(f"stopped: {result.stop_reason} ({result.stop_detail}); the robot is out of force mode")
-                    code = 130 if result.stop_reason == "interrupted" else 3
-                    break
-    except KeyboardInterrupt:
-        print("interrupted; the robot is out of force mode", file=sys.stderr)
-        code = 130
-    finally:
-        robot.close()
+                    return 130 if result.stop_reason == "interrupted" else 3
+        return 0
+
+    code = _until_stopped(trials, robot)
     summary = {"policy": args.policy, "connector": spec.name, "setup": args.setup, "seed": args.seed,
                "image_size": image_size, "device": "ur", "residual": None if residual is None else str(residual), **summarise(episodes), "stops": stops, "episodes": episodes}
     (args.out / "result.json").write_text(json.dumps(summary, indent=2))
@@ -287,12 +304,7 @@ def record(argv: list[str], prog: str) -> int:
         store = make_store(args.out, spec, args.setup, args.camera.image_size, planner,
                            {"teleop": "spacemouse", "seed": args.seed, "device": "ur"})
     config = dataclasses.replace(args.robot, max_steps=args.max_steps)
-    camera = open_camera(dataclasses.replace(args.camera, image_size=store.image_size[0], max_age=config.period))
-    try:
-        robot = connect_robot(config, spec, camera, store.image_size[0])
-    except BaseException:
-        camera.close()
-        raise
+    _, robot = _camera_and_robot(args.camera, config, spec, store.image_size[0])
     try:
         result = record_session(store, robot, teleop, connector=spec.name, setup=args.setup, source="spacemouse",
                                 loop=config.loop_config(spec), max_steps=args.max_steps,
@@ -353,12 +365,12 @@ def improve(argv: list[str], prog: str) -> int:
     gate = SpaceMouseGate(teleop, gate_config)
     poses = fresh_poses(spec, args.seed, args.round, args.episodes, store.start_poses()["test"])
     loop = config.loop_config(spec)
-    camera, robot = _camera_and_robot(args, config, spec, image_size)
+    camera, robot = _camera_and_robot(None if args.no_camera else args.camera, config, spec, image_size)
     from connector_bc.data.store import EpisodeMeta, FailedAttempt
 
     episodes: list[dict[str, Any]] = []
-    code = 0
-    try:
+
+    def rollouts() -> int:  # the exit code: 0, 3 (a safety stop) or 130 (interrupted, or the operator quit)
         for i, pose in enumerate(poses):
             where = f"rollout {i + 1}/{len(poses)} {_fmt_pose(pose)}"
             buffer = EpisodeBuffer()
@@ -372,8 +384,7 @@ def improve(argv: list[str], prog: str) -> int:
                   f"{result.operator_steps} by the operator ({len(result.interventions)} take-overs)")
             if result.stop_reason == "interrupted":
                 episodes.append(row)
-                code = 130
-                break
+                return 130
             if result.operator_steps > 0 and len(buffer):
                 answer = confirm(ask_operator, result, where)
                 seed = rollout_seed(args.seed, args.round, i)
@@ -390,21 +401,15 @@ def improve(argv: list[str], prog: str) -> int:
                     row["stored"] = "failed_attempt"
                 episodes.append(row)
                 if answer == "q":
-                    code = 130
-                    break
+                    return 130
             else:
                 episodes.append(row)
             if result.stop_reason is not None and not args.continue_after_stop:
                 print(f"stopped: {result.stop_reason} ({result.stop_detail}); the robot is out of force mode")
-                code = 3
-                break
-    except KeyboardInterrupt:
-        print("interrupted; the robot is out of force mode", file=sys.stderr)
-        code = 130
-    finally:
-        robot.close()
-        if isinstance(teleop, SpaceMouseController):
-            teleop.close()
+                return 3
+        return 0
+
+    code = _until_stopped(rollouts, robot, teleop if isinstance(teleop, SpaceMouseController) else None)
     args.out.mkdir(parents=True, exist_ok=True)
     summary = {"policy": args.policy, "connector": spec.name, "setup": args.setup, "data": str(args.data),
                "seed": args.seed, "round": args.round, "device": "ur", "gate": dataclasses.asdict(gate_config),
