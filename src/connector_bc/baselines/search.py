@@ -87,6 +87,9 @@ class SearchConfig:
     chamfer never gets deeper than the chamfer)."""
     drop_confirm_steps: int = 2
     """Consecutive steps below ``drop_depth`` before the drop counts."""
+    # The experts (sim/scripted.py, demos/expert*.py) have fields of these names too, in action units of
+    # a privileged or a person's controller; these are the baseline's own (it reads only the wrench),
+    # and the tuned configs (baselines/tuned/*.json) load them by name, so they stay apart.
     wiggle_force: float = 0.0
     """N, amplitude of the lateral sinusoidal wiggle overlaid while pushing."""
     wiggle_torque: float = 0.0

@@ -52,6 +52,10 @@ NAME = "human-like-2"
 """Its name in the registry (demos/demonstrators.py), part of every study dataset's key."""
 
 
+# Fields, checks, __init__, reset and the overshoot rule repeat demos/expert_v1.py's (human-like-1),
+# which this one began as a copy of. They stay apart on purpose: human-like-1 is frozen, its datasets
+# and the cells trained on them are committed, so this one must be free to change without touching
+# it; only puck_output (the SpaceMouse step), whose arithmetic both keep identical, is shared.
 @dataclass
 class HumanLikeExpertConfig:
     lag_steps: int = 3
@@ -112,6 +116,7 @@ class HumanLikeExpertConfig:
 APPROACH, PUSH, TWIST, BACKOFF = "approach", "push", "twist", "backoff"
 
 
+# Repeats parts of demos/expert_v1.py's HumanLikeExpertV1 on purpose (see the config's note above).
 class HumanLikeExpert:
     """Controller protocol: ``reset()`` and ``select_action(obs, info)``; reads ``info["privileged"]``.
 

@@ -43,6 +43,11 @@ from connector_bc.connectors import ConnectorSpec
 from connector_bc.sim.frames import socket_to_tool_action
 
 
+# human-like-2 (demos/expert.py) began as a copy of this config and controller and still repeats
+# parts of them (these fields, __init__ and reset, the checks, the overshoot rule). They stay apart
+# on purpose: this demonstrator is frozen, the datasets it made and the cells trained on them are
+# committed, so nothing here may change with the other; only puck_output, whose arithmetic both
+# must keep identical, is shared.
 @dataclass
 class HumanLikeExpertV1Config:
     lag_steps: int = 3
@@ -84,6 +89,9 @@ class HumanLikeExpertV1Config:
             raise ValueError(f"HumanLikeExpertV1Config.lag_steps = {self.lag_steps}: must be >= 0")
 
 
+# Its __init__, reset and overshoot rule are repeated by demos/expert.py's HumanLikeExpert, and its
+# align / insert / back-off steps by sim/scripted.py's ExpertController, on purpose: all three make
+# committed datasets, so none is rewritten to call another (see the config's note above).
 class HumanLikeExpertV1:
     """Controller protocol: ``reset()`` and ``select_action(obs, info)``; reads ``info["privileged"]``."""
 

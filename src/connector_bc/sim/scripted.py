@@ -36,6 +36,9 @@ class ExpertConfig:
     backoff_steps: int = 6
 
 
+# demos/expert_v1.py (human-like-1) re-states this align / insert / back-off logic with a person's
+# gains, lag and errors, rather than calling it: both make committed results (this one
+# docs/results/scripted_50.txt, that one the default datasets), so neither may change with the other.
 class ExpertController:
     def __init__(self, spec: ConnectorSpec, config: ExpertConfig | None = None, control_hz: float = 20.0):
         self.spec = spec
