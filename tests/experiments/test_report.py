@@ -184,3 +184,17 @@ def test_the_backbones_table_lists_rows_without_cells_as_not_run_and_gives_the_c
     assert "| s / cell | selected epoch per seed |" in backbones and "train s / epoch" in backbones
     assert "Not run (no finished cell): resnet18 / 64px." in backbones
     assert "| resnet18 / 64px |" not in backbones and "| squeezenet1_1 / 64px |" in backbones
+
+
+def test_the_pretrained_page_pairs_each_row_with_the_cpu_preset_and_marks_lite0_outside_table_1(tmp_path, fake_backend):
+    """Issue 38's page: a row per (connector, row), pooled SR with its interval, paired against the
+    cpu preset on the same poses, the p99 latency; Lite0 named as not in the paper's Table I."""
+    def score(cell):
+        return (0.9 if cell.frozen and cell.pretrained else 0.5), 0.03
+
+    run_studies("pretrained", SCALES["cpu"], Paths(tmp_path), fake_backend(score))
+    page = (write_report(tmp_path)["dir"] / "pretrained.md").read_text()
+    assert "| car_door | Lite0 ImageNet frozen | 224 | 90.0 [86.1, 92.9] | 90, 90, 90 | +40.0 (p " in page
+    assert "| D | cpu preset | 96 | 50.0 [44.4, 55.6] | 50, 50, 50 | — |" in page
+    assert "| D | Lite0 random init frozen | 224 | 50.0 [44.4, 55.6] |" in page and "| 1.5 |" in page
+    assert "not in the paper's Table I" in page and "Lite0 ImageNet fine-tuned" not in page.split("|---")[1]

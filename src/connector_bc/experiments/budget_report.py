@@ -14,41 +14,15 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from connector_bc.evaluation.stats import wilson
 from connector_bc.experiments.budget import (BUDGET_ROWS, CAR_DOOR_SPIRAL, D_COARSE, NOT_BUILT, ORACLE_SIGMAS,
                                              VERDICT_ROWS)
 from connector_bc.experiments.report_tables import (BLUE, GREEN, Column, StudyReport, Table, _expected_seeds, _figure,
-                                                    _num, _realism_note, paired_test)
+                                                    _num, _realism_note, failure_counts, fmt_rate, fmt_test,
+                                                    paired_test, pooled_rate)
 
 PROBES_FILE = "probes/budget.json"
 """Under the study folder: the webcam's precision from the feature probe of the reference runs
 (scripts/budget_probe.py), drawn beside the perception curve."""
-
-
-def _rate(results: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
-    successes = sum(r["eval"]["successes"] for r in results)
-    trials = sum(r["eval"]["trials"] for r in results)
-    low, high = wilson(successes, trials)
-    return {"sr": 100.0 * successes / trials if trials else None, "lo": 100 * low, "hi": 100 * high,
-            "successes": successes, "trials": trials}
-
-
-def _fmt_rate(rate: Mapping[str, Any] | None) -> str:
-    if not rate or rate.get("sr") is None:
-        return "—"
-    return f"{rate['sr']:.1f} [{rate['lo']:.1f}, {rate['hi']:.1f}]"
-
-
-def _fmt_test(test) -> str:
-    return "—" if test is None else f"{test.delta_points:+.1f} (p {test.p_value:.2g})"
-
-
-def _failures(results: Sequence[Mapping[str, Any]]) -> str:
-    counts: dict[str, int] = {}
-    for r in results:
-        for name, n in r["eval"]["failures"].items():
-            counts[name] = counts.get(name, 0) + n
-    return ", ".join(f"{n} {name}" for name, n in sorted(counts.items(), key=lambda kv: -kv[1]) if n) or "none"
 
 
 def _collect(manifest: Mapping[str, Any], results: Mapping[str, Any]):
@@ -84,13 +58,13 @@ def budget_rows(manifest: Mapping[str, Any], results: Mapping[str, Any]) -> list
             rates = [100.0 * r["eval"]["success_rate"] for r in mine]
             rows.append({
                 "connector": connector, "row": row.label, "axis": row.axis, "teacher_name": row.demonstrator,
-                "teacher": _rate(teacher) if teacher else None, "bc": _rate(mine),
+                "teacher": pooled_rate(teacher) if teacher else None, "bc": pooled_rate(mine),
                 "seed_rates": ", ".join(f"{v:.0f}" for v in rates),
                 "gap": paired_test(mine, teacher) if teacher else None,
                 "vs_reference": paired_test(mine, reference) if row.label != "reference" and reference else None,
                 "history_gain": paired_test(mine, short) if short else None,
                 "t_ratio": (sum(steps) / len(steps)) / (sum(demo) / len(demo)) if steps and demo else None,
-                "failures": _failures(mine), "seeds": f"{len(mine)}/{_expected_seeds(manifest)}",
+                "failures": failure_counts(mine), "seeds": f"{len(mine)}/{_expected_seeds(manifest)}",
             })
     return rows
 
@@ -98,10 +72,10 @@ def budget_rows(manifest: Mapping[str, Any], results: Mapping[str, Any]) -> list
 def _table(rows: list[dict[str, Any]]) -> Table:
     return Table([
         Column("connector", "Connector"), Column("row", "Row"), Column("axis", "Axis"),
-        Column("teacher_name", "Teacher"), Column("teacher", "Teacher's own SR % [95 % CI]", _fmt_rate),
-        Column("bc", "BC SR % [95 % CI]", _fmt_rate), Column("seed_rates", "BC per seed %"),
-        Column("gap", "BC - teacher (p)", _fmt_test), Column("vs_reference", "vs reference (p)", _fmt_test),
-        Column("history_gain", "k = 10 - k = 1 (p)", _fmt_test), Column("t_ratio", "t_bc / t_demo", _num(2)),
+        Column("teacher_name", "Teacher"), Column("teacher", "Teacher's own SR % [95 % CI]", fmt_rate),
+        Column("bc", "BC SR % [95 % CI]", fmt_rate), Column("seed_rates", "BC per seed %"),
+        Column("gap", "BC - teacher (p)", fmt_test), Column("vs_reference", "vs reference (p)", fmt_test),
+        Column("history_gain", "k = 10 - k = 1 (p)", fmt_test), Column("t_ratio", "t_bc / t_demo", _num(2)),
         Column("failures", "BC failures"), Column("seeds", "seeds"),
     ], rows)  # fmt: skip
 

@@ -28,6 +28,7 @@ from connector_bc.experiments.demos_report import report_demos
 from connector_bc.experiments.history_report import report_history_horizon
 from connector_bc.experiments.mse_report import report_mse_vs_success
 from connector_bc.experiments.policies_report import report_execution, report_policies
+from connector_bc.experiments.pretrained_report import report_pretrained
 from connector_bc.experiments.realism_report import report_realism
 from connector_bc.experiments.report_index import index_html
 from connector_bc.experiments.report_notes import demonstrator_note, images_note, numerics_note
@@ -48,6 +49,7 @@ RENDERERS: dict[str, Callable[..., StudyReport]] = {
     "policies": report_policies,
     "execution": report_execution,
     "budget": report_budget,
+    "pretrained": report_pretrained,
 }
 
 

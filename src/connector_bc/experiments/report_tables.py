@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from connector_bc.experiments.studies import group_results, summarize
+from connector_bc.experiments.studies import group_results, pooled_interval, summarize
 
 BLUE = (0 / 255, 91 / 255, 127 / 255)  # the paper's steelblue31119180
 GREEN = (23 / 255, 156 / 255, 125 / 255)  # the paper's fraunhofergreen
@@ -194,6 +194,35 @@ def paired_test(a: Sequence[Mapping[str, Any]], b: Sequence[Mapping[str, Any]]):
         return None
     (wins_a, poses_a), (wins_b, poses_b) = (paired_outcomes([r for r in rs if r["seed"] in seeds]) for rs in (a, b))
     return mcnemar(wins_a, wins_b) if poses_a == poses_b else None
+
+
+def pooled_rate(results: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    """The seeds' pooled success rate (percent) with its 95 % Wilson interval."""
+    successes = sum(r["eval"]["successes"] for r in results)
+    trials = sum(r["eval"]["trials"] for r in results)
+    low, high = pooled_interval(results)
+    return {"sr": 100.0 * successes / trials if trials else None, "lo": low, "hi": high,
+            "successes": successes, "trials": trials}
+
+
+def fmt_rate(rate: Mapping[str, Any] | None) -> str:
+    if not rate or rate.get("sr") is None:
+        return "—"
+    return f"{rate['sr']:.1f} [{rate['lo']:.1f}, {rate['hi']:.1f}]"
+
+
+def fmt_test(test) -> str:
+    """A paired test's difference in points and its p, or '—' where the pair did not run."""
+    return "—" if test is None else f"{test.delta_points:+.1f} (p {test.p_value:.2g})"
+
+
+def failure_counts(results: Sequence[Mapping[str, Any]]) -> str:
+    """The failures of the pooled trials, most frequent first."""
+    counts: dict[str, int] = {}
+    for r in results:
+        for name, n in r["eval"]["failures"].items():
+            counts[name] = counts.get(name, 0) + n
+    return ", ".join(f"{n} {name}" for name, n in sorted(counts.items(), key=lambda kv: -kv[1]) if n) or "none"
 
 
 def paired_note(manifest: Mapping[str, Any], results: Mapping[str, Any], by: str = "row") -> str:

@@ -138,7 +138,7 @@ def stride_baseline(data: DatasetSpec, trials: int) -> BaselineCell:
 # --- summaries shared by the stages and the report ---------------------------------------------
 
 
-def _pooled_interval(results: Sequence[Mapping[str, Any]]) -> tuple[float, float]:
+def pooled_interval(results: Sequence[Mapping[str, Any]]) -> tuple[float, float]:
     """The 95 % Wilson interval (percent) of the seeds' pooled successes over their pooled trials."""
     from connector_bc.evaluation.stats import wilson
 
@@ -161,7 +161,7 @@ def summarize(results: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
         "mu_sr": float(rates.mean()), "sigma_sr": float(rates.std(ddof=1)) if len(rates) > 1 else 0.0,
         "min_sr": float(rates.min()), "median_sr": float(np.median(rates)), "max_sr": float(rates.max()),
         "successes": sum(r["eval"]["successes"] for r in results), "trials": sum(r["eval"]["trials"] for r in results),
-        "ci95": _pooled_interval(results),
+        "ci95": pooled_interval(results),
         "mean_steps_bc": float(np.mean(steps)) if steps else None,
         "mean_steps_demos": float(np.mean(demo)) if demo else None,
     }  # fmt: skip
