@@ -93,8 +93,9 @@ class RecordArgs(SessionArgs):
     seed: int = 0
     """Planner seed."""
     max_attempts: int = 3
-    max_steps: int = 600
-    """Steps per attempt (30 s): a human needs longer than a policy."""
+    attempt_steps: int = 600
+    """Steps per attempt (30 s): a human needs longer than a policy (the arm's --max-steps is a
+    policy's episode; one name for both would clash on the command line)."""
     resume: bool = False
 
 
@@ -303,11 +304,11 @@ def record(argv: list[str], prog: str) -> int:
                    else PlannerConfig(grid=parse_grid(args.grid), n_val=args.n_val, seed=args.seed))
         store = make_store(args.out, spec, args.setup, args.camera.image_size, planner,
                            {"teleop": "spacemouse", "seed": args.seed, "device": "ur"})
-    config = dataclasses.replace(args.robot, max_steps=args.max_steps)
+    config = dataclasses.replace(args.robot, max_steps=args.attempt_steps)
     _, robot = _camera_and_robot(args.camera, config, spec, store.image_size[0])
     try:
         result = record_session(store, robot, teleop, connector=spec.name, setup=args.setup, source="spacemouse",
-                                loop=config.loop_config(spec), max_steps=args.max_steps,
+                                loop=config.loop_config(spec), max_steps=args.attempt_steps,
                                 max_attempts=args.max_attempts)
     finally:
         robot.close()

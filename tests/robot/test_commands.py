@@ -72,6 +72,14 @@ def test_robot_group_usage(capsys):
     assert main(["robot", "fly"]) == 2
 
 
+@pytest.mark.parametrize("command", ["run", "record", "improve", "check"])
+def test_every_robot_command_prints_its_help(command, capsys):
+    """record's own --max-steps once clashed with the arm's, and its --help crashed in tyro."""
+    with pytest.raises(SystemExit) as done:
+        main(["robot", command, "--help"])
+    assert done.value.code == 0 and "--robot-ip" in capsys.readouterr().out
+
+
 class Operator:
     def __init__(self, answers):
         self.answers = list(answers)
