@@ -107,8 +107,11 @@ def test_cpu_backbones_and_paper_backbones():
     assert {(c.vision, c.readout, c.data.image_size) for c in cpu} == {
         ("small_cnn", "spatial_softmax", 96), ("small_cnn", "flatten", 96), ("small_cnn", "gap", 96),
         *((name, None, 64) for name in ("mobilenet_v3_small", "shufflenet_v2_x0_5", "squeezenet1_1", "mnasnet0_5",
-                                        "regnet_x_400mf", "resnet18"))}
+                                        "regnet_x_400mf", "resnet18", "efficientnet_lite0"))}
     assert {(c.history, c.horizon) for c in cpu} == {(5, 1)}
+    lite0 = {(c.pretrained, c.frozen) for c in cpu if c.vision == "efficientnet_lite0"}
+    assert lite0 == {("IMAGENET", True)}  # issue 38: Table I's offline ImageNet row, not from the paper's list
+    assert {c.pretrained for c in cpu if c.vision != "efficientnet_lite0"} == {None}
     paper = stage_cells("backbones", SCALES["paper"])
     assert len(paper) == 25 * 3 and {c.data.image_size for c in paper} == {224}
     assert {c.pretrained for c in paper} == {"DEFAULT"}

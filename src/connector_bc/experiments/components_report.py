@@ -68,6 +68,10 @@ def report_backbones(manifest, results, paper, out: Path) -> StudyReport:
              "an early one means the validation loss rose from there.",
              f"The paper's best row: {best[1]['label']} μ_SR {best[1]['mu_sr']}, σ_SR {best[1]['sigma_sr']}, "
              f"MSE {best[1]['mse']}."]
+    if any(str(r["key"]).startswith("efficientnet_lite0") for r in rows):
+        from connector_bc.experiments.pretrained_report import NOT_IN_TABLE1
+
+        notes.append(NOT_IN_TABLE1)
     coverage = f"Not run (no finished cell): {', '.join(not_run)}." if not_run else ""
     if coverage:
         notes.append(coverage)

@@ -39,10 +39,15 @@ class Backbone:
     vision: str
     readout: str | None = None
     image_size: int | None = None
+    pretrained: str | None = None
+    """A custom backbone's own weights (efficientnet_lite0: IMAGENET); torchvision rows take the scale's."""
+    frozen: bool = False
 
     @property
     def label(self) -> str:
         parts = [self.vision] + ([self.readout] if self.readout else [])
+        if self.pretrained or self.frozen:
+            parts.append(f"{self.pretrained or 'random init'}" + (" frozen" if self.frozen else ""))
         if self.image_size:
             parts.append(f"{self.image_size}px")
         return " / ".join(parts)
@@ -173,14 +178,18 @@ SCALES: dict[str, Scale] = {
     "cpu": Scale(
         name="cpu", preset="cpu", image_size=96, vision=None, pretrained=None,
         backbones=(Backbone("small_cnn", "spatial_softmax"), Backbone("small_cnn", "flatten"),
-                   Backbone("small_cnn", "gap"), *(Backbone(name, image_size=64) for name in TABLE1_SUBSET)),
+                   Backbone("small_cnn", "gap"), *(Backbone(name, image_size=64) for name in TABLE1_SUBSET),
+                   # not in the paper's list: the one ImageNet checkpoint that installs offline (issue 38)
+                   Backbone("efficientnet_lite0", image_size=64, pretrained="IMAGENET", frozen=True)),
         reductions=(
             "vision backbone small_cnn 32-64-64-64 with a spatial-softmax readout (the `cpu` preset) "
             "instead of regnet_x_3_2gf, randomly initialised",
             "96 x 96 px images instead of 224 x 224",
             "Table I: small_cnn with its three readouts (spatial_softmax, flatten, gap) and a subset of six "
             "low-FLOP torchvision backbones of different families (" + ", ".join(TABLE1_SUBSET) + ") at 64 px, "
-            "randomly initialised (no weights can be downloaded), instead of the 25 pretrained backbones at 224 px",
+            "randomly initialised (no weights can be downloaded), instead of the 25 pretrained backbones at 224 px; "
+            "and, not from the paper's list, efficientnet_lite0 with its PyPI package's ImageNet weights, frozen, "
+            "at 64 px",
             "Table IV: 108 demos (3x6x6) and N = 10 per connector instead of 300 (3x10x10) and N = 30, as the "
             "car-door studies (a 300-demo cell costs about 2x as much)",
         ),

@@ -212,6 +212,8 @@ def _backbones(scale: Scale, state: Mapping[str, Any]) -> list[Entry]:
         data = car_door_108(scale, b.image_size)
         for seed in scale.seeds:
             cell = bc_cell(scale, data, seed, vision=b.vision, readout=b.readout, history=5, horizon=1)
+            if b.pretrained or b.frozen:
+                cell = dataclasses.replace(cell, readout=None, pretrained=b.pretrained, frozen=b.frozen)
             entries.append(Entry(cell, {"row": b.label, "vision": b.vision, "readout": cell.readout,
                                         "image_size": data.image_size}))
     return entries
