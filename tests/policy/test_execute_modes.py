@@ -6,39 +6,26 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from chunk_policies import ChunkPolicy
+
 from connector_bc.policy.execution import ChunkExecutor, ExecutionConfig, with_execution
 
 H = 5
 
 
-class _KnownPolicy:
-    """plan() number p (1, 2, ...) returns the chunk whose step i is the action 10 * p + i in fx."""
-
-    class config:  # noqa: N801 - mimics PolicyConfig's attribute
-        horizon = H
-
-    def __init__(self) -> None:
-        self.observed = self.plans = 0
-
-    def reset(self) -> None:
-        self.observed = self.plans = 0
-
-    def observe(self, obs, info=None) -> None:
-        self.observed += 1
-
-    def plan(self) -> np.ndarray:
-        self.plans += 1
-        chunk = np.zeros((H, 6), np.float32)
-        chunk[:, 0] = (10 * self.plans + np.arange(H)) / 100  # in [-1, 1]: not clipped
-        return chunk
-
-    def select_action(self, obs, info=None) -> np.ndarray:  # the paper's receding horizon
-        self.observe(obs)
-        return self.plan()[0]
+def _known_chunk(plans: int) -> np.ndarray:
+    """plan() number p returns the chunk whose step i is the action 10 * p + i in fx."""
+    chunk = np.zeros((H, 6), np.float32)
+    chunk[:, 0] = (10 * plans + np.arange(H)) / 100  # in [-1, 1]: not clipped
+    return chunk
 
 
-def _fx(execute: str, steps: int) -> tuple[_KnownPolicy, list[float]]:
-    policy = _KnownPolicy()
+def known_policy() -> ChunkPolicy:
+    return ChunkPolicy(H, _known_chunk)
+
+
+def _fx(execute: str, steps: int) -> tuple[ChunkPolicy, list[float]]:
+    policy = known_policy()
     controller = with_execution(policy, ExecutionConfig.parse(execute))
     controller.reset()
     return policy, [round(float(controller.select_action({}, {})[0]) * 100, 4) for _ in range(steps)]
@@ -47,7 +34,7 @@ def _fx(execute: str, steps: int) -> tuple[_KnownPolicy, list[float]]:
 def test_first_executes_the_first_action_of_a_new_plan_every_step():
     policy, fx = _fx("first", 4)
     assert fx == [10, 20, 30, 40] and policy.plans == 4 and policy.observed == 4
-    executor = ChunkExecutor(_KnownPolicy(), ExecutionConfig.parse("first"))  # the executor agrees
+    executor = ChunkExecutor(known_policy(), ExecutionConfig.parse("first"))  # the executor agrees
     executor.reset()
     assert [round(float(executor.select_action({})[0]) * 100, 4) for _ in range(3)] == [10, 20, 30]
 
@@ -86,4 +73,4 @@ def test_issue_spellings_and_old_aliases_parse_to_the_same_modes_and_labels_roun
         with pytest.raises(ValueError, match="--execute"):
             ExecutionConfig.parse(bad)
     with pytest.raises(ValueError, match="horizon"):
-        ChunkExecutor(_KnownPolicy(), ExecutionConfig.parse(f"n:{H + 1}"))
+        ChunkExecutor(known_policy(), ExecutionConfig.parse(f"n:{H + 1}"))

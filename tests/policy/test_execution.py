@@ -5,35 +5,25 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from chunk_policies import ChunkPolicy
+
 from connector_bc.policy.execution import ChunkExecutor, ExecutionConfig, with_execution
 
 
-class _CountingPolicy:
-    """Observes every step; plan() returns a chunk whose step i holds (plans so far, i)."""
-
-    class config:  # noqa: N801 - mimics PolicyConfig's attribute
-        horizon = 4
-
-    def __init__(self) -> None:
-        self.observed = 0
-        self.plans = 0
-
-    def reset(self) -> None:
-        self.observed = self.plans = 0
-
-    def observe(self, obs, info=None) -> None:
-        self.observed += 1
-
-    def plan(self) -> np.ndarray:
-        self.plans += 1
-        chunk = np.zeros((4, 6), np.float32)
-        chunk[:, 0] = 0.1 * self.plans
-        chunk[:, 1] = 0.1 * np.arange(4)
-        return chunk
+def _counting_chunk(plans: int) -> np.ndarray:
+    """Step i of plan() number p holds (p / 10, i / 10)."""
+    chunk = np.zeros((4, 6), np.float32)
+    chunk[:, 0] = 0.1 * plans
+    chunk[:, 1] = 0.1 * np.arange(4)
+    return chunk
 
 
-def _run(config: ExecutionConfig, steps: int) -> tuple[_CountingPolicy, list[np.ndarray]]:
-    policy = _CountingPolicy()
+def counting_policy() -> ChunkPolicy:
+    return ChunkPolicy(4, _counting_chunk)
+
+
+def _run(config: ExecutionConfig, steps: int) -> tuple[ChunkPolicy, list[np.ndarray]]:
+    policy = counting_policy()
     executor = ChunkExecutor(policy, config)
     executor.reset()
     return policy, [executor.select_action({}, {}) for _ in range(steps)]
@@ -57,7 +47,7 @@ def test_ensemble_averages_every_chunks_prediction_for_the_step():
 
 
 def test_receding_is_the_policy_itself_and_parse_rejects_bad_modes():
-    policy = _CountingPolicy()
+    policy = counting_policy()
     assert with_execution(policy, ExecutionConfig.parse("receding")) is policy
     assert ExecutionConfig.parse("chunk:5").steps == 5
     assert ExecutionConfig.parse("ensemble:0.1").decay == pytest.approx(0.1)
