@@ -29,7 +29,7 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
     "view": ("connector_bc.viz.commands", "view", "Log an episode of a store or run log to Rerun (or an .rrd file)."),
     "model-info": ("connector_bc.policy.commands", "model_info", "Parameter counts, feature sizes and FLOPs of a policy."),
     "export-onnx": ("connector_bc.policy.commands", "export_onnx", "Export a trained run to ONNX."),
-    "train": ("connector_bc.training.commands", "train", "Train a BC policy on a dataset."),
+    "train": ("connector_bc.train_commands", "train", "Train a BC policy on a dataset."),
     "improve": ("connector_bc.improve.commands", "improve", "Correct a policy with the operator's take-overs (HG-DAgger)."),
     "finetune-rl": ("connector_bc.finetune.commands", "finetune_rl", "Train a residual on a BC run with PPO in the twin (residual RL)."),
     "tune-baseline": ("connector_bc.evaluation.commands", "tune_baseline", "Tune a rule-based search on validation poses."),

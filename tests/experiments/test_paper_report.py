@@ -33,7 +33,7 @@ def root(tmp_path_factory, fake_backend):
     run_studies("sensor", hardware, Paths(root / "cpu-hardware"), fake_backend(_score(True)), command="hardware run")
     run_studies("sensor", SCALES["tiny"], Paths(root / "tiny"), fake_backend(_score(False)), command="smoke")
     (root / "baselines").mkdir()
-    for profile, sr in (("hardware", 0.3), ("ideal", 0.8)):  # as baselines.results --json writes them
+    for profile, sr in (("hardware", 0.3), ("ideal", 0.8)):  # as experiments.baseline_results --json writes them
         records = [{"policy": p, "connector": "car_door", "setup": "car_door", "trials": 50, "success_rate": sr,
                     "failures": {"jammed": 5, "missed": 0}, "realism": profile} for p in ("stride", "spiral")]
         records.append({**records[0], "connector": "D", "setup": "positioning"})

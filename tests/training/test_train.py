@@ -59,6 +59,23 @@ def test_same_seed_same_weights(tiny_store, tmp_path):
     assert losses[0] == losses[1] != losses[2]
 
 
+def test_sim_success_selection_keeps_the_epoch_its_scorer_ranks_first(tiny_store, tmp_path):
+    """train --select-by sim-success: the trainer takes the rollout scorer from its caller (the
+    commands above evaluation pass evaluation/selection.py's), and refuses to run without one."""
+    cfg = tiny(tiny_store, tmp_path / "run", epochs=3, select_by="sim-success")
+    with pytest.raises(ValueError, match="--select-by sim-success: this caller passed no rollout scorer"):
+        train_run(cfg, 0, tmp_path / "run")
+    scores = iter([0.2, 0.9, 0.5])
+    seen_modes = []
+
+    def scorer(policy, store, setup, connector, seed):
+        seen_modes.append(policy.training)
+        return next(scores)
+
+    summary = train_run(cfg, 0, tmp_path / "run", sim_success=scorer)
+    assert summary["best_epoch"] == 2 and summary["val_success"] == 0.9 and seen_modes == [False] * 3
+
+
 def test_the_probe_scores_all_validation_frames_and_the_approach_apart(tiny_store, tmp_path):
     from connector_bc.data.store import DemoStore
     from connector_bc.evaluation.probe import APPROACH_HEIGHT, POSE_AXES, probe_run

@@ -1,6 +1,6 @@
 """The baselines' results table (docs/results/baselines.md).
 
-``python -m connector_bc.baselines.results [--realism hardware] [--trials 50] [--tune-budget 8]``
+``python -m connector_bc.experiments.baseline_results [--realism hardware] [--trials 50] [--tune-budget 8]``
 evaluates, on every connector and both setups, the default stride search, the default spiral
 search and the stride search tuned for that connector and setup, on the same
 ``random_start_poses(spec, trials, seed=0)`` (the test poses of ``connector-bc evaluate``), under
@@ -12,9 +12,10 @@ summary after each evaluation, and a rerun with the same ``--json`` skips the ev
 already holds (same policy, connector, setup, trials, seed and profile), so an interrupted table
 resumes.
 
-The command keeps its name (``baselines/results.py`` runs this module's ``main``); the table is
-here, in the experiments layer, because it rolls every baseline out in the twin and the baselines
-package sits below evaluation (docs/ARCHITECTURE.md).
+The table is here, in the experiments layer, because it rolls every baseline out in the twin and the
+baselines package sits below evaluation (docs/ARCHITECTURE.md). It was ``python -m
+connector_bc.baselines.results`` until that name, a module in the baselines package that ran this
+one, made three import cycles between the packages (issue 40).
 """
 
 from __future__ import annotations

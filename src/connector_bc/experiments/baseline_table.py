@@ -1,7 +1,7 @@
 """The rule-based baselines table of the one-page report (issue 15): every connector, setup and
 search, one success column per realism profile, the paper's stride search beside it.
 
-Its input is what ``python -m connector_bc.baselines.results --realism P --json
+Its input is what ``python -m connector_bc.experiments.baseline_results --realism P --json
 ROOT/baselines/P.json`` writes, one file per profile; the page's studies come from cells, the
 baselines from these files, so the page shows both without re-running either.
 """

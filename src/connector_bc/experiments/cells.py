@@ -341,6 +341,7 @@ class BCCell:
         import torch
 
         from connector_bc.evaluation.runs import evaluate_run
+        from connector_bc.evaluation.selection import validation_success
         from connector_bc.policy.execution import with_execution
         from connector_bc.policy.model import count_parameters
         from connector_bc.policy.runtime import load_policy
@@ -356,7 +357,7 @@ class BCCell:
             # cells that share the run (other execution modes; another study process on the same
             # folder) wait here for one trainer, then find the run finished
             with _file_lock(run_dir / "train.lock"):
-                summary = train_run(self.train_config(store, run_dir, ctx), self.seed, run_dir)
+                summary = train_run(self.train_config(store, run_dir, ctx), self.seed, run_dir, sim_success=validation_success)
             train_s = time.perf_counter() - tick
             tick = time.perf_counter()
             execution = self.execution_config()

@@ -179,7 +179,7 @@ def render(root: Path, to: Path | None = None) -> dict[str, Any]:
     if baselines:
         parts.append("<h2 id='baselines'>Rule-based baselines: stride, tuned stride and spiral search</h2>"
                      f"<p>{esc(', '.join(f'{label}: {len(r)} evaluations' for label, r in baselines.items()))}, the same "
-                     "test poses per connector and setup (<code>python -m connector_bc.baselines.results --realism P "
+                     "test poses per connector and setup (<code>python -m connector_bc.experiments.baseline_results --realism P "
                      f"--json {esc(str(Path(root) / BASELINES_FOLDER))}/P.json</code>); a tuned stride search is tuned "
                      "under its own profile.</p>")
         parts.append(baselines_table(baselines).html())

@@ -380,6 +380,7 @@ class _Chain:
 
     def train(self, round_: int) -> dict[str, Any]:
         from connector_bc.training.config import TrainConfig
+        from connector_bc.evaluation.selection import validation_success
         from connector_bc.training.trainer import TrainingInterrupted, train_run
 
         cfg, out = self.cfg, self.run_dir(round_)
@@ -400,7 +401,7 @@ class _Chain:
             init="base" if cfg.update == "finetune" else "scratch",
             learn_from=cfg.learn_from, operator_weight=cfg.operator_weight).check()
         try:
-            return train_run(train, train.seed, out)
+            return train_run(train, train.seed, out, sim_success=validation_success)
         except TrainingInterrupted as exc:
             raise ImproveInterrupted(f"interrupted training round {round_} ({exc}); resume with: connector-bc "
                                      f"improve --policy {cfg.policy} --out {cfg.out} ... --resume") from None

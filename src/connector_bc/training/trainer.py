@@ -14,6 +14,7 @@ import hashlib
 import json
 import math
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -149,21 +150,6 @@ def validation_mse(policy, dataset, device: torch.device, batch_size: int = 64) 
     return total / max(weight, 1)
 
 
-def _sim_success(policy, store, setup: str, connector: str, seed: int) -> float:
-    from connector_bc.connectors import spec_from_attrs
-    from connector_bc.evaluation.runner import evaluate_controller
-    from connector_bc.sim.realism import realism_from_attrs
-
-    poses = store.start_poses()["val"]
-    policy.eval()
-    # under the profile the demos were collected in: selection must not pick for another twin
-    result = evaluate_controller(lambda spec: policy, spec_from_attrs(store.attrs, str(store.path)), setup, poses,
-                                 image_size=policy.config.image_size, seed=seed, progress=False,
-                                 realism=realism_from_attrs(store.attrs))
-    policy.train()
-    return result["success_rate"]
-
-
 def _plot_curves(history: list[dict[str, Any]], best_epoch: int | None, path: Path) -> None:
     import matplotlib
 
@@ -190,7 +176,13 @@ def _plot_curves(history: list[dict[str, Any]], best_epoch: int | None, path: Pa
     plt.close(fig)
 
 
-def train_run(cfg: TrainConfig, seed: int, out: Path) -> dict[str, Any]:
+SimSuccess = Callable[[Any, Any, str, str, int], float]
+"""(policy, store, setup, connector, seed) -> the success rate of a rollout on the store's validation
+poses (evaluation/selection.py): ``select_by="sim-success"`` scores each epoch with it. Passed in by
+the commands above the evaluation layer, so that training does not import it."""
+
+
+def train_run(cfg: TrainConfig, seed: int, out: Path, sim_success: SimSuccess | None = None) -> dict[str, Any]:
     """Train one seed into ``out``; returns the run summary (also in ``out/summary.json``)."""
     from torch.utils.tensorboard import SummaryWriter
     from tqdm.auto import tqdm
@@ -201,6 +193,8 @@ def train_run(cfg: TrainConfig, seed: int, out: Path) -> dict[str, Any]:
     from connector_bc.policy.runtime import BCPolicy
 
     cfg.check()
+    if cfg.select_by == "sim-success" and sim_success is None:
+        raise ValueError("--select-by sim-success: this caller passed no rollout scorer (train_run's sim_success)")
     torch.set_num_threads(cfg.threads)
     device = pick_device(cfg.device)
     config = cfg.policy_config()
@@ -304,7 +298,9 @@ def train_run(cfg: TrainConfig, seed: int, out: Path) -> dict[str, Any]:
                      "val_mse": validation_mse(policy, val_set, device),
                      "samples_per_s": seen / max(elapsed, 1e-9), "seconds": elapsed}
             if cfg.select_by == "sim-success":
-                entry["val_success"] = _sim_success(policy, store, setup, connector, seed)
+                policy.eval()
+                entry["val_success"] = sim_success(policy, store, setup, connector, seed)
+                policy.train()
             key = (entry.get("val_success", 0.0), -entry["val_mse"])
             best = progress["best"]
             if best is None or key > tuple(best["key"]):
