@@ -577,14 +577,15 @@ def _recorded_cost(result: Mapping[str, Any]) -> float | None:
                           config["history"])
 
 
-def _model_family(policy: str, vision: str, image_size: int) -> str:
-    """What sets a cell's cost per training sample beyond :func:`estimated_cost`: the network and
-    the image size (a resnet18 step at 64 px costs ~8x a small_cnn step at 96 px here)."""
-    return f"{policy} {vision} {image_size}px"
+def _model_family(policy: str, vision: str, image_size: int, frozen: bool = False) -> str:
+    """What sets a cell's cost per training sample beyond :func:`estimated_cost`: the network, the
+    image size (a resnet18 step at 64 px costs ~8x a small_cnn step at 96 px here) and whether its
+    backbone is frozen on cached features (a frozen Lite0 trains at ~1/600 of a fine-tuned one)."""
+    return f"{policy} {vision}{' frozen' if frozen else ''} {image_size}px"
 
 
 def _cell_family(cell: BCCell) -> str:
-    return _model_family(cell.policy, cell.vision + (" frozen" if cell.frozen else ""), cell.data.image_size)
+    return _model_family(cell.policy, cell.vision, cell.data.image_size, cell.frozen)
 
 
 @dataclass(frozen=True)
@@ -608,9 +609,9 @@ def _timed_cells(paths: Paths) -> list[TimedCell]:
         config = result.get("config", {})
         try:
             cost = _recorded_cost(result)
-            family = None if cost is None else _model_family(  # a frozen backbone trains at another cost
-                config.get("policy", "bc"), config["vision"] + (" frozen" if config.get("frozen") else ""),
-                int(config["data"]["image_size"]))
+            family = None if cost is None else _model_family(
+                config.get("policy", "bc"), config["vision"], int(config["data"]["image_size"]),
+                bool(config.get("frozen")))
             run = _run_key(result, path.stem)
             # an execution mode evaluates a run that its first-mode cell trained (fresh or stored
             # poses alike train their own: the run key leaves the test poses out)

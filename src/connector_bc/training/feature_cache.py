@@ -8,8 +8,8 @@ every seed trains the projection and the rest of the policy only.
 A cache file holds ``(T_total + 1, 1280)`` float32: every step's normalised frame, then the zero
 frame that stands for a missing history step. Its sidecar JSON is the :class:`FeatureCacheKey`,
 and a cache is served only when every field matches the request: the backbone and the digest of
-its frozen weights (ImageNet's, or a seed's random init), the image size, the store's path and content (its episodes' SHA-256 checksums),
-the image normalisation the frames went in with, and the numerics version. Anything else is
+its frozen weights (ImageNet's, or the one random-init draw), the image size, the store's path and
+content (its episodes' SHA-256 checksums), the image normalisation the frames went in with, and the numerics version. Anything else is
 recomputed, never served: another backbone's or store's features would train silently on the
 wrong inputs.
 """
