@@ -33,7 +33,7 @@ def test_the_cache_is_computed_once_and_is_what_a_frozen_sample_reads(tmp_path, 
     data = DemoDataset(store, "train", SamplerConfig(history=2, horizon=2, augment=AugmentConfig(enabled=False)))
     features = frame_features(store, frozen, "efficientnet_lite0", 32, data.stats, progress=False)
     assert features.shape == (store.n_steps + 1, 1280)
-    files = sorted(p.name for p in cache_dir(store).iterdir())
+    files = sorted(p.name for p in cache_dir(store).iterdir() if p.suffix != ".lock")
     assert len(files) == 2 and files[0].endswith(".json") and files[1].endswith(".npy")
     mtime = (cache_dir(store) / files[1]).stat().st_mtime_ns
     frame_features(store, frozen, "efficientnet_lite0", 32, data.stats, progress=False)
@@ -90,3 +90,24 @@ def test_a_tiny_frozen_train_at_64_px_caches_beside_the_store(tmp_path):
     vision = json.loads((run / "best" / "config.json").read_text())["config"]["vision"]
     assert vision["frozen"] is True and len(list(cache_dir(store).glob("*.npy"))) == 1
     assert json.loads((run / "train_config.json").read_text())["train"]["augment"] == "False"
+
+
+def test_two_workers_on_one_store_compute_its_features_once(tmp_path, frozen, monkeypatch):
+    import threading
+
+    import connector_bc.training.feature_cache as feature_cache
+
+    store = _store(tmp_path / "s.zarr")
+    data = DemoDataset(store, "train", SamplerConfig(history=2, horizon=2, augment=AugmentConfig(enabled=False)))
+    passes = []
+    real = feature_cache.compute_features
+    monkeypatch.setattr(feature_cache, "compute_features", lambda *a, **k: passes.append(1) or real(*a, **k))
+    results = []
+    workers = [threading.Thread(target=lambda: results.append(
+        frame_features(store, frozen, "efficientnet_lite0", 32, data.stats, progress=False))) for _ in range(2)]
+    for worker in workers:
+        worker.start()
+    for worker in workers:
+        worker.join()
+    assert len(passes) == 1 and len(results) == 2
+    np.testing.assert_array_equal(results[0], results[1])

@@ -16,7 +16,9 @@ wrong inputs.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import fcntl
 import hashlib
 import json
 import os
@@ -112,19 +114,34 @@ def compute_features(store, backbone: torch.nn.Module, stats, progress: bool = T
 def frame_features(store, backbone: torch.nn.Module, backbone_name: str, image_size: int, stats,
                    progress: bool = True) -> np.ndarray:
     """The store's cached features under this key, computed and written first if missing. The
-    file is written to a temporary name and renamed, so an interrupted pass leaves no cache."""
+    file is written to a temporary name and renamed, so an interrupted pass leaves no cache. A
+    lock per key makes a second study worker on the same store wait for the first worker's pass
+    (about 20 min at 224 px) instead of repeating it on the other core."""
     key = cache_key(store, backbone_name, backbone.weights_digest(), image_size, stats)
     folder = cache_dir(store)
     path = folder / f"{key.file_stem()}.npy"
     if path.is_file():
         return load_features(path, key)
-    features = compute_features(store, backbone, stats, progress)
     folder.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp.npy")
-    np.save(tmp, features)
-    path.with_suffix(".json").write_text(json.dumps(dataclasses.asdict(key), indent=1, sort_keys=True) + "\n")
-    os.replace(tmp, path)
+    with _exclusive(path.with_suffix(".lock")):
+        if not path.is_file():
+            features = compute_features(store, backbone, stats, progress)
+            tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp.npy")
+            np.save(tmp, features)
+            path.with_suffix(".json").write_text(
+                json.dumps(dataclasses.asdict(key), indent=1, sort_keys=True) + "\n")
+            os.replace(tmp, path)
     return load_features(path, key)
+
+
+@contextlib.contextmanager
+def _exclusive(lock_path: Path):
+    with open(lock_path, "w") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
 
 
 __all__ = ["CACHE_FORMAT", "FeatureCacheKey", "FeatureCacheMismatchError", "cache_dir", "cache_key",
