@@ -94,7 +94,7 @@ def test_the_registry_makes_both_demonstrators_and_names_the_known_ones():
 
     assert DEFAULT_DEMONSTRATOR == "human-like-1" and set(DEMONSTRATORS) == {
         "human-like-1", "human-like-2", "human-like-3", "human-like-1-dart", "human-like-2-coarse-sight",
-        "human-like-2-clean-labels", "spiral"}
+        "human-like-2-clean-labels", "human-like-4", "spiral"}
     assert isinstance(make_demonstrator("human-like-1", Env()), HumanLikeExpertV1)
     assert isinstance(make_demonstrator("human-like-2", Env()), HumanLikeExpert)
     coarse = make_demonstrator("human-like-2-coarse-sight", Env())

@@ -8,6 +8,7 @@
 | ``human-like-1-dart`` | ``demos/perturbed.py`` (``make_dart_expert``) | human-like-1 whose executed action carries slow noise on fx, fy and tz while the store keeps its own action (DART): demos that show the way back from the drift BC falls into (issue 13) |
 | ``human-like-2-coarse-sight`` | ``demos/expert.py`` (``make_coarse_sight_expert``) | human-like-2 with a person's coarse sight of a small housing from a metre (1 mm, 2° bias): it must search by feel (issue 36) |
 | ``human-like-2-clean-labels`` | ``demos/expert.py`` (``make_clean_label_expert``) | human-like-2's very demos, but the store keeps its action before the per-step jitter and the tremor: what the label noise costs (issue 36) |
+| ``human-like-4`` | ``demos/scrubbing.py`` | human-like-2 that judges from a moment's look and, when the plug stops on the socket's face, slides it round and outwards until it drops: a person who aims to a millimetre; ``hardware-2``'s operator (issue 37) |
 | ``spiral`` | ``baselines/spiral.py`` (``make_demonstrator``) | the spiral search as a robot program: blind (F/T and its own TCP pose), so only a policy with the own-motion input can follow it (issue 36) |
 
 The name is part of every study dataset's key (``experiments/cells.py``), so datasets of two
@@ -27,6 +28,7 @@ DEMONSTRATORS: dict[str, str] = {
     "human-like-1-dart": "connector_bc.demos.perturbed:make_dart_expert",
     "human-like-2-coarse-sight": "connector_bc.demos.expert:make_coarse_sight_expert",
     "human-like-2-clean-labels": "connector_bc.demos.expert:make_clean_label_expert",
+    "human-like-4": "connector_bc.demos.scrubbing",
     # a robot program, not a person: it reads the wrench as any search does, so it is not in READS_WRENCH
     "spiral": "connector_bc.baselines.spiral:make_demonstrator",
 }
@@ -51,11 +53,18 @@ def make_demonstrator(name: str, env, seed: int = 0):
     return getattr(importlib.import_module(module_name), factory or "make_expert")(env, seed=seed)
 
 
+PROFILE_DEMONSTRATORS = {"hardware-2": "human-like-4"}
+"""A profile whose operator is a different person: its default demonstrator (sim/realism.py)."""
+
+
 def default_demonstrator(realism) -> str:
-    """The default for a realism profile: ``human-like-2`` when the operator factor is on (a person
-    who feels no force), else ``DEFAULT_DEMONSTRATOR``."""
-    return "human-like-2" if realism.operator.enabled else DEFAULT_DEMONSTRATOR
+    """The default for a realism profile: its own (:data:`PROFILE_DEMONSTRATORS`) when its operator
+    factor is on, else ``human-like-2`` when the operator factor is on (a person who feels no
+    force), else ``DEFAULT_DEMONSTRATOR``."""
+    if not realism.operator.enabled:
+        return DEFAULT_DEMONSTRATOR
+    return PROFILE_DEMONSTRATORS.get(realism.name, "human-like-2")
 
 
-__all__ = ["DEFAULT_DEMONSTRATOR", "DEMONSTRATORS", "READS_WRENCH", "check_demonstrator", "default_demonstrator",
+__all__ = ["DEFAULT_DEMONSTRATOR", "DEMONSTRATORS", "PROFILE_DEMONSTRATORS", "READS_WRENCH", "check_demonstrator", "default_demonstrator",
            "make_demonstrator"]

@@ -12,7 +12,9 @@ physically:
 | ``operator`` | ``demos/expert.py`` (``human-like-2``) | a person's perception (webcam and eye), reaction lag and tremor; the demonstrator never reads the wrench |
 
 ``ideal`` is the twin as it was before this module: every factor off. ``hardware`` turns all five
-on, with the values of the tables below. Select one with ``--realism NAME`` on every command;
+on, with the values of the tables below. ``hardware-2`` (issue 37) is ``hardware`` with a person's
+coarse sight in the operator factor and a demonstrator who searches by sliding
+(:data:`HARDWARE_2_OPERATOR`); ``hardware`` stays frozen, with its cells and their keys. Select one with ``--realism NAME`` on every command;
 switch one factor alone with ``--realism.FACTOR on|off`` (e.g. ``--realism hardware
 --realism.camera off``), which the CLI turns into the spec string ``hardware:camera=off``.
 
@@ -343,7 +345,32 @@ def _hardware() -> RealismProfile:
                           operator=OperatorFactor(enabled=True))
 
 
-PROFILES: dict[str, RealismProfile] = {"ideal": RealismProfile(), "hardware": _hardware()}
+HARDWARE_2_OPERATOR = {"bias_lateral": 1.0e-3, "jitter_lateral": 0.2e-3, "bias_yaw": 0.03491, "jitter_yaw": 0.00698}
+"""The ``operator`` values of ``hardware-2``, the only ones that differ from ``hardware`` (issue 37).
+
+| value | ``hardware-2`` | ``hardware`` (frozen) | source or argument |
+|---|---|---|---|
+| ``bias_lateral`` σ | 1.0 mm | 0.15 mm | the top of the factor's own free range (0.15-1.0 mm, "through a webcam ~1 mm", REALISM_NOTES). Eye acuity (1 arcmin, 0.15 mm at 0.5 m) is for a high-contrast edge in plain view; the mouth the operator aligns to is under the plug, seen obliquely. The error budget (issue 36, docs/results/budget/) measured what the frozen 0.15 mm does: its demos follow a pose BC cannot see (a policy given the exact pose inserts 73 % of the car door against 32 %) |
+| ``jitter_lateral`` σ | 0.2 mm | 0.03 mm | a fifth of the bias, as ``hardware``'s |
+| ``bias_yaw`` σ | 2.0° | 1.0° | the top of the issue's "about 1-2°" |
+| ``jitter_yaw`` σ | 0.4° | 0.2° | a fifth of the bias |
+
+Lag (200 ms) and tremor stay ``hardware``'s, and so does every other factor. The operator's
+behaviour differs too: ``hardware-2``'s default demonstrator is ``human-like-4``
+(demos/scrubbing.py), who finds the mouth by sliding the plug over the socket's face, as a person
+who cannot see it to a millimetre must; ``human-like-2`` with this sight inserted only 15 % of D
+and 33 % of the car door itself (issue 36).
+"""
+
+
+def _hardware_2() -> RealismProfile:
+    frozen = _hardware()
+    return dataclasses.replace(frozen, name="hardware-2",
+                               operator=dataclasses.replace(frozen.operator, **HARDWARE_2_OPERATOR))
+
+
+PROFILES: dict[str, RealismProfile] = {"ideal": RealismProfile(), "hardware": _hardware(),
+                                       "hardware-2": _hardware_2()}
 """The registry of realism profiles."""
 
 DEFAULT_REALISM = "ideal"
@@ -464,6 +491,6 @@ def check_same_realism(asked: RealismProfile, trained: RealismProfile, where: st
     return True
 
 
-__all__ = ["CameraFactor", "ControllerFactor", "DEFAULT_REALISM", "FACTORS", "FTFactor", "OperatorFactor",
+__all__ = ["CameraFactor", "ControllerFactor", "DEFAULT_REALISM", "FACTORS", "FTFactor", "HARDWARE_2_OPERATOR", "OperatorFactor",
            "COMMAND_REALISM", "PROFILES", "PartsFactor", "RealismProfile", "check_same_realism", "fold_factor_flags", "realism_attrs",
            "realism_from_attrs", "resolve_realism"]
