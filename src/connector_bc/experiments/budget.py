@@ -13,6 +13,7 @@ pair with those and with each other). Beside each BC row, its demonstrator runs 
 | motion | ``--inputs wrench,image,motion`` | does the robot's own displacement since the start help (a real UR has it) |
 | teacher | ``human-like-2-coarse-sight`` (k = 10, 1); ``spiral`` without and with the motion input (k = 10; with motion also k = 1) | a teacher who searches by feel, as a person a metre away must: can BC clone a search |
 | labels | ``human-like-2-clean-labels`` | what the tremor and jitter in the labels cost |
+| teacher (issue 37) | ``human-like-4``: the profile's sight, and a slide over the socket's face when the plug lands beside the mouth | the ``hardware-2`` operator: can BC clone a person who aims to a millimetre and finds the mouth by sliding |
 
 Not built here (said in the report): the hindsight pose labels and the region-of-interest crop.
 """
@@ -65,6 +66,7 @@ BUDGET_ROWS: tuple[BudgetRow, ...] = (
     BudgetRow("spiral teacher + motion k=1", "teacher", demonstrator="spiral", inputs="wrench,image,motion", history=1,
               connectors=("D",)),
     BudgetRow("clean labels", "labels", demonstrator="human-like-2-clean-labels"),
+    BudgetRow("sliding teacher", "teacher", demonstrator="human-like-4"),
 )
 ORACLE_SIGMAS: dict[str, tuple[float, float]] = {r.label: tuple(float(v) for v in r.oracle_noise.split(","))
                                                   for r in BUDGET_ROWS if "oracle" in r.inputs}
@@ -77,7 +79,8 @@ __all__ = ["CAR_DOOR_SPIRAL", "D_COARSE", "TEACHERS", "BUDGET_CONNECTORS", "BUDG
 VERDICT_ROWS: dict[str, tuple[str, ...]] = {
     "sight": ("oracle exact", "oracle 0.5mm/1deg", "oracle 1mm/2deg"),
     "motion": ("own motion",),
-    "teacher": ("coarse-sight teacher", "coarse-sight teacher + motion", "spiral teacher", "spiral teacher + motion"),
+    "teacher": ("coarse-sight teacher", "coarse-sight teacher + motion", "spiral teacher", "spiral teacher + motion",
+                "sliding teacher"),
     "labels": ("clean labels",),
 }
 """The rows whose difference from the reference answers each axis of the verdict."""
