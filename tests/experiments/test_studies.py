@@ -141,6 +141,8 @@ def test_rows_of_the_budget_run_only_the_teachers_those_rows_clone(tmp_path, fak
     teachers = [c for c in backend.ran if c.kind == "demonstrator"]
     assert {c.data.demonstrator for c in teachers} == {"human-like-2"} and len(teachers) == 2 * len(CPU.seeds)
     assert {c.inputs for c in backend.ran if c.kind == "bc"} == {"wrench,image"}
+    manifest = json.loads((tmp_path / "studies" / "budget.json").read_text())
+    assert "J = 100 test trials per cell" in manifest["header"][0]  # the budget's J, not the scale's 30
 
 
 def test_the_pretrained_studys_cpu_preset_row_is_the_budgets_reference_cell():

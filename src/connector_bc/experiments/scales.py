@@ -148,8 +148,9 @@ class Scale:
             notes.append("randomly initialised backbones instead of pretrained weights")
         return dataclasses.replace(self, **changes, reductions=tuple(notes)) if changes else self
 
-    def header(self) -> list[str]:
-        """The lines the report prints above every table."""
+    def header(self, trials: int | None = None) -> list[str]:
+        """The lines the report prints above every table; ``trials``: the J every cell of the study
+        ran with, where the study sets its own (the budget's 100 fresh poses)."""
         from connector_bc.policy.presets import get_preset
 
         vision = self.vision
@@ -158,7 +159,7 @@ class Scale:
             vision = f"{preset.name} {'-'.join(map(str, preset.channels))} / {preset.readout}"
         init = f"pretrained {self.pretrained}" if self.pretrained else "random init"
         lines = [f"scale `{self.name}`: preset {self.preset}, {self.image_size} px, vision {vision} ({init}), "
-                 f"seeds {','.join(map(str, self.seeds))}, J = {self.trials} test trials per cell, epochs "
+                 f"seeds {','.join(map(str, self.seeds))}, J = {trials or self.trials} test trials per cell, epochs "
                  f"{self.epochs}, checkpoint selection by {self.select_by}, realism profile {self.realism}",
                  "test poses: " + ("fresh per seed (seed 1000 + s), shared by every row of a seed"
                                    if self.eval_poses == "fresh" else

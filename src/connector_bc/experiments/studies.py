@@ -722,9 +722,12 @@ def write_manifest(paths: Paths, state: StudyState, scale: Scale, command: str, 
                    backend: str = "") -> Path:
     entries = [e for stage in state.entries for e in stage]
     done = sum(e.cell.key in results for e in entries)
+    trials = {getattr(e.cell, "trials", None) for e in entries}
+    # a study that sets its own J (the budget's 100 fresh poses) says so, not the scale's 30
+    header = scale.header(trials.pop() if len(trials) == 1 and None not in trials else None)
     manifest = {
         "study": state.study.name, "title": state.study.title, "source": state.study.source,
-        "scale": dataclasses.asdict(scale), "header": scale.header(), "command": command, "backend": backend,
+        "scale": dataclasses.asdict(scale), "header": header, "command": command, "backend": backend,
         "derived": state.derived, "blocked": state.blocked,
         "cells_total": len(entries), "cells_done": done,
         "complete": state.blocked is None and done == len(entries) and len(state.entries) == len(state.study.stages),
