@@ -176,3 +176,16 @@ def test_an_operator_discard_is_not_an_attempt(tmp_path):
 
     result = collect_demos(store, FakeEnv(), lambda s: DiscardOnce(), CollectJob("c", "s", "keyboard", max_attempts=1))
     assert result.recorded == 1 and result.failed == 0 and store.episodes_table()["attempt"].tolist() == [0]
+
+
+def test_a_hardware_2_store_records_its_profile_and_its_operator_human_like_4(tmp_path, capsys):
+    """Issue 37: a fresh store under hardware-2 names the profile (with its values) and the
+    demonstrator the profile defaults to."""
+    import connector_bc.demos.commands as cmd
+    out = tmp_path / "demos"
+    args = ["--connector", "D", "--grid", "1,1,1", "--out", str(out), "--image-size", "16", "--val", "0",
+            "--test", "1", "--realism", "hardware-2"]
+    assert cmd.collect(args, prog="collect") == 0
+    store = DemoStore.open(out)
+    assert store.attrs["realism"] == "hardware-2" and store.attrs["demonstrator"] == "human-like-4"
+    assert store.attrs["realism_profile"]["operator"]["bias_lateral"] == 1.0e-3
