@@ -79,10 +79,7 @@ class ScrubbingExpert(HumanLikeExpert):
     def __init__(self, spec, config: HumanLikeExpertConfig | None = None, scrub: ScrubConfig | None = None,
                  seed: int = 0, control_hz: float = 20.0):
         self.scrub = scrub or ScrubConfig()
-        socket = spec.socket
-        capture = socket.clearance + socket.chamfer
-        self._path: np.ndarray | None = None
-        self._capture = capture
+        self._capture = spec.socket.clearance + spec.socket.chamfer  # the mouth's width, as a person sees it
         super().__init__(spec, config=config, seed=seed, control_hz=control_hz)
 
     def reset(self) -> None:
@@ -93,7 +90,7 @@ class ScrubbingExpert(HumanLikeExpert):
         self.drops = 0
         self._path = None
 
-    def _start_scrub(self, seen: np.ndarray, depth: float) -> None:
+    def _start_scrub(self, depth: float) -> None:
         s, c = self.scrub, self.config
         reach = max(s.reach_sigmas * c.bias_lateral * self._bias_scale, self._capture)
         self._path = archimedean_spiral(s.pitch_fraction * self._capture, reach, s.scrub_speed * self.dt)
@@ -139,7 +136,7 @@ class ScrubbingExpert(HumanLikeExpert):
         super()._update_phase(seen, velocity, depth)
         if before == PUSH and self.phase == TWIST and depth < s.face_depth * chamfer:
             self.twists -= 1  # not a twist: it sits on the face, so slide it instead
-            self._start_scrub(seen, depth)
+            self._start_scrub(depth)
 
     def _phase_command(self, fx: float, fy: float, approach_push: float, yaw_t: float):
         if self.phase != SCRUB:
