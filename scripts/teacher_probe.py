@@ -37,7 +37,7 @@ def main() -> None:
 
     profile = resolve_realism(args.realism)
     rows = []
-    print(f"| connector | demonstrator | SR % [95 % CI] | successes | failures | s |\n|---|---|---|---|---|---|")
+    print("| connector | demonstrator | SR % [95 % CI] | successes | failures | s |\n|---|---|---|---|---|---|")
     for connector in args.connectors.split(","):
         spec = load_connector(connector)
         # what a demonstrator reads of its env: the connector and the profile (its operator factor)

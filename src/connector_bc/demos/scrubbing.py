@@ -35,7 +35,6 @@ crossover argument), so the motion itself comes from the hand's intent, not from
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
 
 import numpy as np

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import fcntl
 import hashlib
 import json
 import os
@@ -30,6 +29,7 @@ from typing import Any, ClassVar
 
 from connector_bc.numerics import NUMERICS_VERSION
 from connector_bc.demos.demonstrators import DEFAULT_DEMONSTRATOR, check_demonstrator
+from connector_bc.locks import file_lock
 from connector_bc.policy.latency import inference_latency
 from connector_bc.sim.realism import resolve_realism
 from connector_bc.sim.webcam import IMAGE_FORMAT
@@ -145,17 +145,6 @@ class DatasetSpec:
 
 
 @contextlib.contextmanager
-def _file_lock(path: Path) -> Iterator[None]:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "w") as handle:
-        fcntl.flock(handle, fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(handle, fcntl.LOCK_UN)
-
-
-@contextlib.contextmanager
 def _log_to(path: Path) -> Iterator[None]:
     """stdout and stderr (prints, tqdm) of library code into ``path``; workers stay quiet."""
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -177,7 +166,7 @@ def ensure_dataset(spec: DatasetSpec, root: Path) -> tuple[Path, float]:
         return path, 0.0
     check_demonstrator(spec.demonstrator)
     tick = time.perf_counter()
-    with _file_lock(root / f"{spec.name}.lock"):
+    with file_lock(root / f"{spec.name}.lock"):
         if done.is_file():
             return path, time.perf_counter() - tick
         partial = root / f"{spec.name}.partial.zarr"
@@ -356,7 +345,7 @@ class BCCell:
             tick = time.perf_counter()
             # cells that share the run (other execution modes; another study process on the same
             # folder) wait here for one trainer, then find the run finished
-            with _file_lock(run_dir / "train.lock"):
+            with file_lock(run_dir / "train.lock"):
                 summary = train_run(self.train_config(store, run_dir, ctx), self.seed, run_dir, sim_success=validation_success)
             train_s = time.perf_counter() - tick
             tick = time.perf_counter()

@@ -16,9 +16,7 @@ wrong inputs.
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
-import fcntl
 import hashlib
 import json
 import os
@@ -27,6 +25,8 @@ from pathlib import Path
 
 import numpy as np
 import torch
+
+from connector_bc.locks import file_lock
 
 CACHE_FORMAT = 1
 BATCH_FRAMES = 32
@@ -118,12 +118,10 @@ def frame_features(store, backbone: torch.nn.Module, backbone_name: str, image_s
     lock per key makes a second study worker on the same store wait for the first worker's pass
     (about 20 min at 224 px) instead of repeating it on the other core."""
     key = cache_key(store, backbone_name, backbone.weights_digest(), image_size, stats)
-    folder = cache_dir(store)
-    path = folder / f"{key.file_stem()}.npy"
+    path = cache_dir(store) / f"{key.file_stem()}.npy"
     if path.is_file():
         return load_features(path, key)
-    folder.mkdir(parents=True, exist_ok=True)
-    with _exclusive(path.with_suffix(".lock")):
+    with file_lock(path.with_suffix(".lock")):
         if not path.is_file():
             features = compute_features(store, backbone, stats, progress)
             tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp.npy")
@@ -132,16 +130,6 @@ def frame_features(store, backbone: torch.nn.Module, backbone_name: str, image_s
                 json.dumps(dataclasses.asdict(key), indent=1, sort_keys=True) + "\n")
             os.replace(tmp, path)
     return load_features(path, key)
-
-
-@contextlib.contextmanager
-def _exclusive(lock_path: Path):
-    with open(lock_path, "w") as handle:
-        fcntl.flock(handle, fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(handle, fcntl.LOCK_UN)
 
 
 __all__ = ["CACHE_FORMAT", "FeatureCacheKey", "FeatureCacheMismatchError", "cache_dir", "cache_key",
