@@ -81,6 +81,9 @@ class SamplerConfig:
     """The policy's inputs (data/inputs.py); extras are appended to the wrench channels."""
     oracle_noise: tuple[float, float] = (0.0, 0.0)
     """With the ``oracle`` input: per-step Gaussian σ of its (dx, dy) in mm and of its yaw in deg."""
+    hindsight: bool = False
+    """Add each sample's hindsight pose label (data/hindsight.py) under ``pose`` / ``pose.mask``: the
+    target of a pose head (policy/pose_head.py); the policy's inputs do not change."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "inputs", extra_inputs.parse_inputs(self.inputs))
@@ -147,9 +150,12 @@ class DemoDataset(torch.utils.data.Dataset):
             in_memory = self.store.n_steps * (h * w + 4 * 6) <= config.max_memory_bytes
         self._extras = extra_inputs.extras(config.inputs)
         columns = tuple(dict.fromkeys(extra_inputs.STORE_COLUMN[n] for n in self._extras))
+        if config.hindsight and "tcp_pose" not in columns:
+            columns = (*columns, "tcp_pose")
         for column in columns:
             self._check_column(column)
         self._arrays = _Arrays(self.store, ("image", "wrench", "action", *columns), in_memory)
+        self._pose_labels = self._hindsight_labels() if config.hindsight else None
         self._operator = self.store.actors() == OPERATOR  # (T_total,) bool
         self.stats = stats if stats is not None else self._train_stats()
         self._index = self._build_index()  # (n, 3): global start of the episode, T, t
@@ -167,17 +173,30 @@ class DemoDataset(torch.utils.data.Dataset):
                              f"{self.store.n_steps + 1} (its {self.store.n_steps} steps and the zero frame)")
         self.frame_features = features
 
+    def _hindsight_labels(self) -> tuple[np.ndarray, np.ndarray]:
+        """(T_total, 3) labels and (T_total,) valid of every step (data/hindsight.py)."""
+        from connector_bc.data.hindsight import store_labels
+
+        success = self.store.episodes_table()["success"].astype(bool)
+        return store_labels(self.store.step_data("tcp_pose"), self.store.episode_ends, success)
+
     def _check_column(self, column: str) -> None:
         """An extra input needs its column, recorded in every step of the split."""
         if not self.store.has_column(column):
-            raise ValueError(f"{self.store.path}: no data/{column}, which --inputs {','.join(self.config.inputs)} "
-                             "reads; the store was made before it existed: collect it again")
+            raise ValueError(f"{self.store.path}: no data/{column}, which {self._reader(column)} reads; the store "
+                             "was made before it existed: collect it again")
         values = self.store.step_data(column)
         steps = np.concatenate([np.arange(self.store.episode_slice(int(e)).start, self.store.episode_slice(int(e)).stop)
                                 for e in self.episodes])
         if np.isnan(values[steps]).any():
             raise ValueError(f"{self.store.path}: data/{column} is NaN in some {self.split!r} steps (a writer that "
-                             f"did not record it); --inputs {','.join(self.config.inputs)} needs it")
+                             f"did not record it); {self._reader(column)} needs it")
+
+    def _reader(self, column: str) -> str:
+        """The flag that needs ``column``, for an error."""
+        if any(extra_inputs.STORE_COLUMN[n] == column for n in self._extras):
+            return f"--inputs {','.join(self.config.inputs)}"
+        return "--pose-head (its hindsight labels)"
 
     def _select(self, split: str) -> np.ndarray:
         episodes = self.store.split_indices(split)
@@ -285,13 +304,18 @@ class DemoDataset(torch.utils.data.Dataset):
             wrench = np.concatenate([wrench, self._extra_channels(start, obs_idx, index)], axis=1)  # (k, 6 + d)
         wrench[~obs_mask] = 0.0
         action = self._arrays.window("action", act_idx).astype(np.float32)  # (h, 6)
-        return {
+        sample = {
             keys.OBS_IMAGES: torch.from_numpy(np.ascontiguousarray(images, np.float32)),
             keys.OBS_WRENCH: torch.from_numpy(np.ascontiguousarray(wrench, np.float32)),
             keys.OBS_MASK: torch.from_numpy(obs_mask),
             keys.ACTION: torch.from_numpy(action),
             keys.ACTION_MASK: torch.from_numpy(act_mask),
         }
+        if self._pose_labels is not None:  # the current step's: what the camera shows now
+            labels, valid = self._pose_labels
+            sample[keys.POSE] = torch.from_numpy(labels[start + t].copy())
+            sample[keys.POSE_MASK] = torch.tensor(bool(valid[start + t]))
+        return sample
 
     def _frames(self, obs_idx: np.ndarray, obs_mask: np.ndarray, index: int) -> np.ndarray:
         """(k, H, W) normalised, augmented in the training split; a missing step is the zero frame."""

@@ -14,8 +14,9 @@ pair with those and with each other). Beside each BC row, its demonstrator runs 
 | teacher | ``human-like-2-coarse-sight`` (k = 10, 1); ``spiral`` without and with the motion input (k = 10; with motion also k = 1) | a teacher who searches by feel, as a person a metre away must: can BC clone a search |
 | labels | ``human-like-2-clean-labels`` | what the tremor and jitter in the labels cost |
 | teacher (issue 37) | ``human-like-4``: the profile's sight, and a slide over the socket's face when the plug lands beside the mouth | the ``hardware-2`` operator: can BC clone a person who aims to a millimetre and finds the mouth by sliding |
+| sight, learned (issue 37) | ``--pose-head aux`` and ``input``: a head on the vision features trained on hindsight labels (the demo's last TCP pose, data/hindsight.py) | can BC learn the oracle's input from the camera, with labels a real UR has |
 
-Not built here (said in the report): the hindsight pose labels and the region-of-interest crop.
+Not built here (said in the report): the region-of-interest crop.
 """
 
 from __future__ import annotations
@@ -36,6 +37,8 @@ class BudgetRow:
     oracle_noise: str = "0,0"
     """σ mm,deg of the oracle input."""
     history: int = 10
+    pose_head: str = "off"
+    """train --pose-head (policy/pose_head.py)."""
     connectors: tuple[str, ...] = BUDGET_CONNECTORS
     """Where the row's BC runs: a teacher must give its 108 demos there (``CAR_DOOR_SPIRAL``,
     ``D_COARSE``); its own success is measured on both."""
@@ -67,6 +70,8 @@ BUDGET_ROWS: tuple[BudgetRow, ...] = (
               connectors=("D",)),
     BudgetRow("clean labels", "labels", demonstrator="human-like-2-clean-labels"),
     BudgetRow("sliding teacher", "teacher", demonstrator="human-like-4"),
+    BudgetRow("hindsight pose aux", "learned sight", pose_head="aux"),
+    BudgetRow("hindsight pose input", "learned sight", pose_head="input"),
 )
 ORACLE_SIGMAS: dict[str, tuple[float, float]] = {r.label: tuple(float(v) for v in r.oracle_noise.split(","))
                                                   for r in BUDGET_ROWS if "oracle" in r.inputs}
@@ -82,8 +87,8 @@ VERDICT_ROWS: dict[str, tuple[str, ...]] = {
     "teacher": ("coarse-sight teacher", "coarse-sight teacher + motion", "spiral teacher", "spiral teacher + motion",
                 "sliding teacher"),
     "labels": ("clean labels",),
+    "learned sight": ("hindsight pose aux", "hindsight pose input"),
 }
 """The rows whose difference from the reference answers each axis of the verdict."""
-NOT_BUILT = ("Not built in this round (issue 36 names them): the hindsight pose labels (an auxiliary head or an "
-             "estimator trained on the TCP pose relative to a demo's last pose) and the region-of-interest crop "
-             "of the VGA frame; the oracle rows bound what either could give.")
+NOT_BUILT = ("Not built in this round (issue 36 names it): the region-of-interest crop of the VGA frame; the "
+             "oracle rows bound what it could give.")

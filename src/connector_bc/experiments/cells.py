@@ -257,6 +257,8 @@ class BCCell:
     """efficientnet_lite0 with pretrained weights: its first conv for k frames (train --stem-init)."""
     frozen: bool = False
     """efficientnet_lite0 with pretrained weights: frozen, on cached frame features (train --frozen)."""
+    pose_head: str = "off"
+    """A pose head on hindsight labels (train --pose-head, policy/pose_head.py): off | aux | input."""
     eval_poses: str = "stored"
     """stored: the dataset's J stored test poses (one set for every seed); fresh: ``trials`` poses
     drawn per seed from seed FRESH_SEED + seed (evaluate --seed), the poses of issues 16-18's fresh
@@ -265,7 +267,8 @@ class BCCell:
     NOT_IN_KEY: ClassVar[tuple[str, ...]] = ("latency_steps",)
     DEFAULT_OUT_OF_KEY: ClassVar[dict[str, Any]] = {"policy": "bc", "execution": "first", "inputs": "wrench,image",
                                                     "oracle_noise": "0,0", "eval_poses": "stored",
-                                                    "numerics": 1, "stem_init": "reinit", "frozen": False}
+                                                    "numerics": 1, "stem_init": "reinit", "frozen": False,
+                                                    "pose_head": "off"}
     """Fields left out of the key while they hold these values (the cells made before they existed)."""
 
     def config(self) -> dict[str, Any]:
@@ -302,6 +305,8 @@ class BCCell:
         execute = "" if self.execution == "first" else f" --execute {self.execution}"
         if self.inputs != "wrench,image":
             execute += f" --inputs {self.inputs}" + (f" noise {self.oracle_noise}" if "oracle" in self.inputs else "")
+        if self.pose_head != "off":
+            execute += f" --pose-head {self.pose_head}"
         if self.data.demonstrator != "human-like-2":
             execute += f" demos {self.data.demonstrator}"
         if self.eval_poses != "stored":
@@ -324,7 +329,8 @@ class BCCell:
             resume=True, device=ctx.device, readout=self.readout, pretrained=self.pretrained,
             stem_init=self.stem_init if self.pretrained else None, frozen=self.frozen,
             image_size=self.data.image_size, inputs=None if self.inputs == "wrench,image" else self.inputs,
-            oracle_noise=tuple(float(v) for v in self.oracle_noise.split(",")) if "oracle" in self.inputs else None)  # fmt: skip
+            oracle_noise=tuple(float(v) for v in self.oracle_noise.split(",")) if "oracle" in self.inputs else None,
+            pose_head=None if self.pose_head == "off" else self.pose_head)  # fmt: skip
 
     def run(self, ctx: CellContext) -> dict[str, Any]:
         import torch

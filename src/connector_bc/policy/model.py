@@ -42,6 +42,7 @@ from connector_bc.data.inputs import PAPER_INPUTS, check_oracle_noise, extra_dim
 from connector_bc.policy.heads import HeadConfig, build_action_head
 from connector_bc.policy.kinds import POLICY_KINDS, ACTConfig, DiffusionConfig, network_class
 from connector_bc.policy.losses import ACTION_NAMES, masked_mse
+from connector_bc.policy.pose_head import PoseHead, check_pose_head, pose_loss
 from connector_bc.policy.sensor import SensorConfig, build_sensor_backbone
 from connector_bc.policy.vision import VisionConfig, build_vision_backbone
 
@@ -78,8 +79,14 @@ class PolicyConfig:
     oracle) appended to the wrench as further sensor channels; extras only for kind bc."""
     oracle_noise: tuple[float, float] = (0.0, 0.0)
     """With the oracle input: per-step σ of its (dx, dy), mm, and of its yaw, deg."""
+    pose_head: str = "off"
+    """off | aux | input: a head that estimates the plug's offset from the socket from the vision
+    features, trained on hindsight labels (policy/pose_head.py); kind bc only."""
+    pose_weight: float = 0.1
+    """The pose MSE's weight in the training loss (mm / deg units)."""
 
-    OPTIONAL_KEYS: ClassVar[tuple[str, ...]] = ("kind", "head", "act", "diffusion", "inputs", "oracle_noise")
+    OPTIONAL_KEYS: ClassVar[tuple[str, ...]] = ("kind", "head", "act", "diffusion", "inputs", "oracle_noise",
+                                                "pose_head", "pose_weight")
     """Keys :meth:`to_dict` leaves out where the kind does not use them (a checkpoint may lack them)."""
 
     def __post_init__(self) -> None:
@@ -95,6 +102,9 @@ class PolicyConfig:
         self.oracle_noise = check_oracle_noise(self.oracle_noise)
         if extra_dim(self.inputs) and self.kind != "bc":
             raise ValueError(f"--inputs {','.join(self.inputs)}: extra inputs are for --policy bc only, not {self.kind}")
+        check_pose_head(self.pose_head, self.pose_weight)
+        if self.pose_head != "off" and self.kind != "bc":
+            raise ValueError(f"--pose-head {self.pose_head}: for --policy bc only, not {self.kind}")
 
     def to_dict(self) -> dict:
         """As config.json stores it: a ``bc`` config exactly as before policy kinds existed."""
@@ -111,6 +121,8 @@ class PolicyConfig:
             del d["inputs"]
         if "oracle" not in self.inputs:
             del d["oracle_noise"]
+        if self.pose_head == "off":  # the paper's network: config.json as before the pose head
+            del d["pose_head"], d["pose_weight"]
         return d
 
 
@@ -124,12 +136,22 @@ class PolicyNetwork(nn.Module):
         self.config = config
         self.vision = build_vision_backbone(config.vision, config.history, config.image_size)
         self.sensor = build_sensor_backbone(config.sensor, config.history, sensor_channels(config))
-        self.feature_dim = self.vision.out_features + self.sensor.out_features
+        self.pose = PoseHead(self.vision.out_features) if config.pose_head != "off" else None
+        self.feature_dim = self.vision.out_features + self.sensor.out_features + (3 if config.pose_head == "input" else 0)
         self.head = build_action_head(config.head, self.feature_dim, config.horizon, ACTION_DIM)
 
-    def observation_features(self, images: torch.Tensor, wrench: torch.Tensor) -> torch.Tensor:
+    def features_and_pose(self, images: torch.Tensor, wrench: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """(x (B, F), the pose head's estimate (B, 3) or None)."""
         # images: (B, k, H, W), wrench: (B, k, 6 + extras), both normalised
-        return torch.cat([self.vision(images), self.sensor(wrench)], dim=1)  # x: (B, F)
+        vision = self.vision(images)
+        parts = [vision, self.sensor(wrench)]
+        pose = self.pose(vision) if self.pose is not None else None
+        if self.config.pose_head == "input":
+            parts.append(pose.detach())  # an estimator: the action loss does not bend it (policy/pose_head.py)
+        return torch.cat(parts, dim=1), pose
+
+    def observation_features(self, images: torch.Tensor, wrench: torch.Tensor) -> torch.Tensor:
+        return self.features_and_pose(images, wrench)[0]  # x: (B, F)
 
     def forward_with_features(self, images: torch.Tensor, wrench: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """(chunk (B, h, 6), x (B, F)) from one pass."""
@@ -140,12 +162,27 @@ class PolicyNetwork(nn.Module):
         return self.forward_with_features(images, wrench)[0]  # (B, h, 6)
 
     def training_loss(self, images: torch.Tensor, wrench: torch.Tensor, target: torch.Tensor,
-                      action_mask: torch.Tensor | None) -> tuple[torch.Tensor, dict[str, float]]:
-        """MSE over the horizon (paper eq. 4), masked targets left out."""
-        return masked_mse(self(images, wrench), target, action_mask)  # pred: (B, h, 6)
+                      action_mask: torch.Tensor | None, pose: torch.Tensor | None = None,
+                      pose_mask: torch.Tensor | None = None) -> tuple[torch.Tensor, dict[str, float]]:
+        """MSE over the horizon (paper eq. 4), masked targets left out; with a pose head and its
+        hindsight labels ``pose`` (B, 3), plus ``pose_weight`` x the pose MSE."""
+        x, estimate = self.features_and_pose(images, wrench)
+        loss, metrics = masked_mse(self.head(x), target, action_mask)  # pred: (B, h, 6)
+        if estimate is not None and pose is not None:
+            p_loss, p_metrics = pose_loss(estimate, pose, pose_mask)
+            loss = loss + self.config.pose_weight * p_loss
+            metrics.update(p_metrics)
+        return loss, metrics
 
-    def validation_loss(self, images, wrench, target, action_mask) -> tuple[torch.Tensor, dict[str, float]]:
-        return self.training_loss(images, wrench, target, action_mask)
+    def validation_loss(self, images, wrench, target, action_mask, pose=None, pose_mask=None
+                        ) -> tuple[torch.Tensor, dict[str, float]]:
+        """The action MSE (checkpoint selection, comparable with and without a pose head); the
+        pose head's metrics with it."""
+        x, estimate = self.features_and_pose(images, wrench)
+        loss, metrics = masked_mse(self.head(x), target, action_mask)
+        if estimate is not None and pose is not None:
+            metrics.update(pose_loss(estimate, pose, pose_mask)[1])
+        return loss, metrics
 
     def reset_sampling(self) -> None:
         """Deterministic network: nothing to reset."""

@@ -43,6 +43,8 @@ OBS_WRENCH = "observation.wrench"  # (B, k, 6) float32, z-normalised
 OBS_MASK = "observation.mask"  # (B, k) bool, True where the step is real
 ACTION = "action"  # (B, h, 6) float32 in [-1, 1]
 ACTION_MASK = "action.mask"  # (B, h) bool, True where the target is real
+POSE = "pose"  # (B, 3) float32: hindsight pose labels, mm / mm / deg (a pose head's target)
+POSE_MASK = "pose.mask"  # (B,) bool, True where the label is real
 
 
 def as_norm_stats(stats: object) -> NormStats:
@@ -183,13 +185,26 @@ class BCPolicy(nn.Module):
         """The kind's training loss on a normalised batch (bc: the MSE over the horizon); returns
         (loss, metrics)."""
         images, wrench = self._inputs(batch)
-        return self.network.training_loss(images, wrench, batch[ACTION], batch.get(ACTION_MASK))
+        return self.network.training_loss(images, wrench, batch[ACTION], batch.get(ACTION_MASK), **self._pose_labels(batch))
 
     def validation_loss(self, batch: dict[str, torch.Tensor]) -> tuple[torch.Tensor, dict[str, float]]:
         """The MSE of the chunk the rollout would execute (bc: the training loss itself; act: z = 0;
         diffusion: DDIM from a fixed seed), for checkpoint selection."""
         images, wrench = self._inputs(batch)
-        return self.network.validation_loss(images, wrench, batch[ACTION], batch.get(ACTION_MASK))
+        return self.network.validation_loss(images, wrench, batch[ACTION], batch.get(ACTION_MASK),
+                                            **self._pose_labels(batch))
+
+    def pose_estimate(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+        """The pose head's (B, 3) estimate, mm / mm / deg, on a sampler batch (policy/pose_head.py)."""
+        if getattr(self.network, "pose", None) is None:
+            raise ValueError("pose_estimate: this policy has no pose head (trained without --pose-head)")
+        return self.network.features_and_pose(*self._inputs(batch))[1]
+
+    def _pose_labels(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor | None]:
+        """A pose head's targets, for the kinds that have one (bc with --pose-head)."""
+        if getattr(self.config, "pose_head", "off") == "off" or POSE not in batch:
+            return {}
+        return {"pose": batch[POSE], "pose_mask": batch.get(POSE_MASK)}
 
     # ------------------------------------------------------------------ persistence
 

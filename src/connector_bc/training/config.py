@@ -54,6 +54,12 @@ class TrainConfig:
     default: the preset's (wrench,image)."""
     oracle_noise: tuple[float, float] | None = None
     """With the oracle input: per-step Gaussian σ of its (dx, dy) in mm and of its yaw in deg."""
+    pose_head: Literal["off", "aux", "input"] | None = None
+    """--policy bc only: a head that estimates the plug's offset from the socket from the camera,
+    trained on hindsight labels (the demo's last TCP pose; policy/pose_head.py): aux (its loss
+    only) or input (its estimate also joins the action head's features). Default: the preset's (off)."""
+    pose_weight: float | None = None
+    """With --pose-head: the pose MSE's weight in the loss (default 0.1)."""
     history: int | None = None
     """k; default: the preset's."""
     horizon: int | None = None
@@ -119,6 +125,12 @@ class TrainConfig:
             check_oracle_noise(self.oracle_noise)
             if "oracle" not in parse_inputs(self.inputs or "wrench,image"):
                 raise ValueError(f"--oracle-noise {self.oracle_noise}: only with --inputs ...,oracle")
+        if self.pose_weight is not None and not self.pose_weight > 0:
+            raise ValueError(f"--pose-weight {self.pose_weight}: must be > 0")
+        if self.pose_head not in (None, "off") and self.policy != "bc":
+            raise ValueError(f"--pose-head {self.pose_head}: only for --policy bc, not --policy {self.policy}")
+        if self.pose_weight is not None and self.pose_head in (None, "off"):
+            raise ValueError(f"--pose-weight {self.pose_weight}: only with --pose-head aux or input")
         if self.init == "base" and self.base_run is None:
             raise ValueError("--init base: needs --base-run RUN (the run whose weights to start from)")
         only = {"inference_steps": "diffusion", "act_image_encoder": "act", "head": "bc"}
@@ -169,4 +181,7 @@ class TrainConfig:
             config = dataclasses.replace(config, inputs=parse_inputs(self.inputs))
         if self.oracle_noise is not None:
             config = dataclasses.replace(config, oracle_noise=tuple(self.oracle_noise))
+        pose = {k: v for k, v in (("pose_head", self.pose_head), ("pose_weight", self.pose_weight)) if v is not None}
+        if pose:
+            config = dataclasses.replace(config, **pose)
         return config

@@ -150,6 +150,24 @@ def validation_mse(policy, dataset, device: torch.device, batch_size: int = 64) 
     return total / max(weight, 1)
 
 
+@torch.no_grad()
+def validation_pose_rmse(policy, dataset, device: torch.device, batch_size: int = 64) -> dict[str, float]:
+    """A pose head's RMSE per channel (mm, mm, deg) on the labelled samples of ``dataset``: how
+    precisely it sees on poses it was not trained on (policy/pose_head.py)."""
+    from connector_bc.policy.pose_head import POSE_NAMES, pose_errors
+
+    policy.eval()
+    sq, n = torch.zeros(3), torch.zeros(())
+    for start in range(0, len(dataset), batch_size):
+        batch = _collate([dataset[i] for i in range(start, min(start + batch_size, len(dataset)))])
+        batch = {k: v.to(device) for k, v in batch.items()}
+        estimate = policy.pose_estimate(batch)
+        s, m = pose_errors(estimate, batch["pose"], batch.get("pose.mask"))
+        sq, n = sq + s.cpu(), n + m.cpu()
+    policy.train()
+    return {name: float(v) for name, v in zip(POSE_NAMES, (sq / n.clamp_min(1.0)).sqrt())}
+
+
 def _plot_curves(history: list[dict[str, Any]], best_epoch: int | None, path: Path) -> None:
     import matplotlib
 
@@ -209,7 +227,8 @@ def train_run(cfg: TrainConfig, seed: int, out: Path, sim_success: SimSuccess | 
     sampler = SamplerConfig(history=config.history, horizon=config.horizon, episode_end=cfg.episode_end,
                             max_episodes=cfg.max_demos, augment=AugmentConfig(enabled=cfg.augment), seed=seed,
                             learn_from=cfg.learn_from, operator_weight=cfg.operator_weight,
-                            inputs=config.inputs, oracle_noise=config.oracle_noise)
+                            inputs=config.inputs, oracle_noise=config.oracle_noise,
+                            hindsight=getattr(config, "pose_head", "off") != "off")
     base = None
     if cfg.init == "base":  # fine-tuning: the base run's weights, and its normalisation with them
         from connector_bc.policy.runtime import load_policy
@@ -297,6 +316,8 @@ def train_run(cfg: TrainConfig, seed: int, out: Path, sim_success: SimSuccess | 
             entry = {"epoch": epoch + 1, "train_loss": float(np.mean(losses)),
                      "val_mse": validation_mse(policy, val_set, device),
                      "samples_per_s": seen / max(elapsed, 1e-9), "seconds": elapsed}
+            if getattr(config, "pose_head", "off") != "off":
+                entry["val_pose_rmse"] = validation_pose_rmse(policy, val_set, device)
             if cfg.select_by == "sim-success":
                 policy.eval()
                 entry["val_success"] = sim_success(policy, store, setup, connector, seed)
@@ -325,5 +346,7 @@ def train_run(cfg: TrainConfig, seed: int, out: Path, sim_success: SimSuccess | 
                "val_mse": progress["best"]["val_mse"], "val_success": progress["best"]["val_success"],
                "min_val_mse": min(h["val_mse"] for h in progress["history"]),
                "epochs": progress["history"], "select_by": cfg.select_by, "device": str(device)}
+    if "val_pose_rmse" in progress["history"][-1]:  # the selected epoch's: what the deployed head sees
+        summary["val_pose_rmse"] = progress["history"][progress["best"]["epoch"] - 1]["val_pose_rmse"]
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     return summary
