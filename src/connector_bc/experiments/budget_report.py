@@ -134,6 +134,28 @@ def _axis_notes(rows: list[dict[str, Any]]) -> list[str]:
     return notes
 
 
+def selected_pose_rmse(result: Mapping[str, Any]) -> dict[str, float] | None:
+    """A pose-head cell's validation RMSE (mm, mm, deg) at its selected epoch, or None."""
+    train = result.get("train") or {}
+    epochs, best = train.get("epochs") or [], train.get("best_epoch")
+    return epochs[best - 1].get("val_pose_rmse") if best and len(epochs) >= best else None
+
+
+def _pose_head_notes(manifest: Mapping[str, Any], results: Mapping[str, Any]) -> list[str]:
+    """How precisely each learned-sight row's head sees on the validation demos, beside the oracle rows."""
+    bc, _ = _collect(manifest, results)
+    notes = []
+    for (connector, label), cells in bc.items():
+        seen = [(r["seed"], v) for r in cells if (v := selected_pose_rmse(r))]
+        if not seen:
+            continue
+        parts = ", ".join(f"seed {seed}: dx {v['dx_mm']:.2f} mm, dy {v['dy_mm']:.2f} mm, yaw {v['dyaw_deg']:.2f}°"
+                          for seed, v in sorted(seen))
+        notes.append(f"Pose head of '{label}', {connector}: its RMSE on the validation demos at the selected epoch "
+                     f"({parts}); the oracle rows' σ is per step, this is the estimate's error.")
+    return notes
+
+
 def report_budget(manifest, results, paper, out: Path) -> StudyReport:
     rows = budget_rows(manifest, results)
     probes = _probes(Path(out).parent)
@@ -144,6 +166,7 @@ def report_budget(manifest, results, paper, out: Path) -> StudyReport:
              "two-sided); '—' where a pair did not run.",
              "t_bc / t_demo: mean steps of BC's successful trials over the mean steps of its training demos.",
              *_axis_notes(rows), CAR_DOOR_SPIRAL + ".", D_COARSE + ".", NOT_BUILT]
+    notes += _pose_head_notes(manifest, results)
     for connector, probe in probes.items():
         notes.append(f"Webcam precision, {connector}: a ridge probe of the reference policy's vision features "
                      f"reads dx {probe['dx_rmse_mm']:.2f} mm, dy {probe['dy_rmse_mm']:.2f} mm and yaw "
