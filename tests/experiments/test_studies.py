@@ -145,6 +145,17 @@ def test_rows_of_the_budget_run_only_the_teachers_those_rows_clone(tmp_path, fak
     assert "J = 100 test trials per cell" in manifest["header"][0]  # the budget's J, not the scale's 30
 
 
+def test_the_budgets_roi_row_runs_bc_and_its_teacher_in_its_own_twin_and_the_pose_rows_train_a_head(tmp_path, fake_backend):
+    backend = fake_backend()
+    run_studies("budget", CPU, Paths(tmp_path), backend, rows=["ROI crop 96 px", "hindsight pose input"])
+    roi = {c.data.realism for c in backend.ran if c.kind == "bc" and c.pose_head == "off"}
+    assert roi == {"hardware:camera.crop=96"}
+    teachers = [c for c in backend.ran if c.kind == "demonstrator"]
+    assert sorted({c.data.realism for c in teachers}) == ["hardware", "hardware:camera.crop=96"]
+    assert len(teachers) == 2 * 2 * len(CPU.seeds)  # the reference twin's (pose row) and the ROI twin's
+    assert {c.data.realism for c in backend.ran if c.kind == "bc" and c.pose_head == "input"} == {"hardware"}
+
+
 def test_the_pretrained_studys_cpu_preset_row_is_the_budgets_reference_cell():
     """Issue 38: one cell serves both studies, on the same fresh poses; on a CPU the Lite0 rows
     are the frozen ones, at 224 px; the paper scale adds the fine-tuned rows."""

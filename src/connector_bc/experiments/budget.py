@@ -15,8 +15,10 @@ pair with those and with each other). Beside each BC row, its demonstrator runs 
 | labels | ``human-like-2-clean-labels`` | what the tremor and jitter in the labels cost |
 | teacher (issue 37) | ``human-like-4``: the profile's sight, and a slide over the socket's face when the plug lands beside the mouth | the ``hardware-2`` operator: can BC clone a person who aims to a millimetre and finds the mouth by sliding |
 | sight, learned (issue 37) | ``--pose-head aux`` and ``input``: a head on the vision features trained on hindsight labels (the demo's last TCP pose, data/hindsight.py) | can BC learn the oracle's input from the camera, with labels a real UR has |
+| sight, ROI (issue 37) | ``camera.crop=96``: the 96-px input cut as a 96-px square of the VGA frame around the socket (0.53 mm a px, the sensor's own), not a 206-px square resized (1.14 mm a px) | does the camera's resolution at the socket limit BC |
 
-Not built here (said in the report): the region-of-interest crop.
+The ROI row stops at the sensor's native resolution: a smaller crop would be resized up, and the
+twin's supersampled render would then show detail the webcam cannot (sim/realism.CameraFactor).
 """
 
 from __future__ import annotations
@@ -39,6 +41,8 @@ class BudgetRow:
     history: int = 10
     pose_head: str = "off"
     """train --pose-head (policy/pose_head.py)."""
+    realism: str = ""
+    """Overrides of the study's realism profile, e.g. ``camera.crop=96`` (sim/realism.resolve_realism)."""
     connectors: tuple[str, ...] = BUDGET_CONNECTORS
     """Where the row's BC runs: a teacher must give its 108 demos there (``CAR_DOOR_SPIRAL``,
     ``D_COARSE``); its own success is measured on both."""
@@ -72,6 +76,7 @@ BUDGET_ROWS: tuple[BudgetRow, ...] = (
     BudgetRow("sliding teacher", "teacher", demonstrator="human-like-4"),
     BudgetRow("hindsight pose aux", "learned sight", pose_head="aux"),
     BudgetRow("hindsight pose input", "learned sight", pose_head="input"),
+    BudgetRow("ROI crop 96 px", "sight, ROI", realism="camera.crop=96"),
 )
 ORACLE_SIGMAS: dict[str, tuple[float, float]] = {r.label: tuple(float(v) for v in r.oracle_noise.split(","))
                                                   for r in BUDGET_ROWS if "oracle" in r.inputs}
@@ -80,7 +85,15 @@ ORACLE_SIGMAS: dict[str, tuple[float, float]] = {r.label: tuple(float(v) for v i
 TEACHERS: tuple[str, ...] = tuple(dict.fromkeys(r.demonstrator for r in BUDGET_ROWS))
 """Every row's demonstrator: each runs on both connectors' fresh poses (its own success)."""
 
-__all__ = ["CAR_DOOR_SPIRAL", "D_COARSE", "TEACHERS", "BUDGET_CONNECTORS", "BUDGET_ROWS", "BUDGET_TRIALS", "ORACLE_SIGMAS", "BudgetRow"]
+def row_realism(base: str, row: BudgetRow) -> str:
+    """The study's realism spec with the row's overrides: ``hardware`` + ``camera.crop=96`` ->
+    ``hardware:camera.crop=96``."""
+    if not row.realism:
+        return base
+    return f"{base},{row.realism}" if ":" in base else f"{base}:{row.realism}"
+
+
+__all__ = ["CAR_DOOR_SPIRAL", "row_realism", "D_COARSE", "TEACHERS", "BUDGET_CONNECTORS", "BUDGET_ROWS", "BUDGET_TRIALS", "ORACLE_SIGMAS", "BudgetRow"]
 VERDICT_ROWS: dict[str, tuple[str, ...]] = {
     "sight": ("oracle exact", "oracle 0.5mm/1deg", "oracle 1mm/2deg"),
     "motion": ("own motion",),
@@ -88,7 +101,8 @@ VERDICT_ROWS: dict[str, tuple[str, ...]] = {
                 "sliding teacher"),
     "labels": ("clean labels",),
     "learned sight": ("hindsight pose aux", "hindsight pose input"),
+    "sight, ROI": ("ROI crop 96 px",),
 }
 """The rows whose difference from the reference answers each axis of the verdict."""
-NOT_BUILT = ("Not built in this round (issue 36 names it): the region-of-interest crop of the VGA frame; the "
-             "oracle rows bound what it could give.")
+NOT_BUILT = ("The ROI row stops at the webcam's native resolution (96 px of the VGA frame into 96 px, 0.53 mm a "
+             "px): a smaller crop would be resized up and show detail the sensor cannot.")

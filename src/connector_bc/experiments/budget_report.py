@@ -34,7 +34,7 @@ def _collect(manifest: Mapping[str, Any], results: Mapping[str, Any]):
         if r is None:
             continue
         if "teacher" in role:
-            teachers.setdefault((role["connector"], role["teacher"]), []).append(r)
+            teachers.setdefault((role["connector"], role["teacher"], role.get("realism", "")), []).append(r)
         else:
             bc.setdefault((role["connector"], role["row"]), []).append(r)
     return bc, teachers
@@ -51,7 +51,7 @@ def budget_rows(manifest: Mapping[str, Any], results: Mapping[str, Any]) -> list
             if not mine:
                 continue
             seeds = {r["seed"] for r in mine}
-            teacher = [r for r in teachers.get((connector, row.demonstrator), []) if r["seed"] in seeds]
+            teacher = [r for r in teachers.get((connector, row.demonstrator, row.realism), []) if r["seed"] in seeds]
             short = [r for r in bc.get((connector, f"{row.label} k=1"), []) if r["seed"] in seeds]
             steps = [e["steps"] for r in mine for e in r["eval"]["episodes"] if e["success"]]
             demo = [r["eval"]["mean_steps_demonstrations"] for r in mine if r["eval"].get("mean_steps_demonstrations")]

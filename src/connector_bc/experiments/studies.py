@@ -452,7 +452,7 @@ def _budget(scale: Scale, state: Mapping[str, Any]) -> list[Entry]:
     """Issue 36's error budget (experiments/budget.py): every row on the car door and D under
     ``hardware`` (:func:`policies_scale`), on fresh poses per seed, each beside its demonstrator's
     own run on the same poses."""
-    from connector_bc.experiments.budget import BUDGET_ROWS
+    from connector_bc.experiments.budget import BUDGET_ROWS, row_realism
     from connector_bc.experiments.cells import DemonstratorCell
 
     scale = policies_scale(scale)
@@ -461,12 +461,14 @@ def _budget(scale: Scale, state: Mapping[str, Any]) -> list[Entry]:
     entries, teachers = [], {}
     for connector, data in dict(policy_datasets(scale)).items():
         for row in BUDGET_ROWS:
-            taught = dataclasses.replace(data, demonstrator=row.demonstrator)
+            taught = dataclasses.replace(data, demonstrator=row.demonstrator, realism=row_realism(data.realism, row))
             for seed in scale.seeds:
                 teacher = DemonstratorCell(taught, trials, seed)
-                served = [r.label for r in BUDGET_ROWS if r.demonstrator == row.demonstrator]
-                teachers.setdefault(teacher.key, Entry(teacher, {"teacher": row.demonstrator, "connector": connector,
-                                                                 "rows": served}))
+                served = [r.label for r in BUDGET_ROWS if r.demonstrator == row.demonstrator and r.realism == row.realism]
+                role = {"teacher": row.demonstrator, "connector": connector, "rows": served}
+                if row.realism:  # its own teacher run: the same operator in the row's twin
+                    role["realism"] = row.realism
+                teachers.setdefault(teacher.key, Entry(teacher, role))
                 if connector not in row.connectors:
                     continue
                 cell = dataclasses.replace(bc_cell(scale, taught, seed, history=row.history, horizon=10),
