@@ -35,6 +35,16 @@ def test_to_model_image_gray_and_size():
     assert to_model_image(frame, 96, crop="center").shape == (96, 96)
 
 
+def test_a_region_of_interest_is_the_centre_square_of_n_native_px_and_a_bad_one_is_refused():
+    frame = np.zeros((480, 640), np.uint8)
+    frame[240 - 48:240 + 48, 320 - 48:320 + 48] = 200  # the 96 x 96 px around the socket
+    roi = to_model_image(frame, 96, crop="center:96")
+    assert roi.shape == (96, 96) and np.all(roi == 200)  # native px: nothing resized, nothing outside
+    with pytest.raises(ValueError, match=r"CameraConfig.crop = 'center:600': expected none, center or center:N "
+                                         r"with N in \[16, 480\] px"):
+        CameraConfig(crop="center:600")
+
+
 def test_dropped_frames_are_counted_and_the_last_frame_reused():
     clock = Clock()
     cam = Camera(FakeCapture([_frame(10), _frame(20), None]), CameraConfig(image_size=32, max_age=0.05),

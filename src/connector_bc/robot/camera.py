@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from connector_bc.robot.config import CameraConfig
+from connector_bc.robot.config import CameraConfig, crop_side
 
 
 class CameraError(RuntimeError):
@@ -34,9 +34,9 @@ def to_model_image(frame: np.ndarray, size: int, crop: str = "none") -> np.ndarr
     image = np.asarray(frame)
     if image.ndim == 3:
         image = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
-    if crop == "center":
-        h, w = image.shape
-        s = min(h, w)
+    h, w = image.shape
+    s = crop_side(crop, h, w)
+    if s is not None:
         image = image[(h - s) // 2:(h - s) // 2 + s, (w - s) // 2:(w - s) // 2 + s]
     if image.shape != (size, size):
         image = cv2.resize(image, (size, size), interpolation=cv2.INTER_AREA)

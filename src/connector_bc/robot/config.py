@@ -165,8 +165,10 @@ class CameraConfig:
     fps: float = 30.0
     image_size: int = 224
     """Side of the square grayscale image the policy sees (the model's input size)."""
-    crop: Literal["none", "center"] = "none"
-    """``none``: squeeze the whole 4:3 frame to a square (paper); ``center``: crop a square first."""
+    crop: str = "none"
+    """``none``: squeeze the whole 4:3 frame to a square (paper); ``center``: crop the centre square
+    of the frame's height first; ``center:N``: crop the centre N x N native px first, a region of
+    interest around a socket the camera is aimed at (the twin's ``camera.crop``, sim/realism.py)."""
     max_age: float = 0.05
     """A frame older than this (one control period, s) counts as dropped; the last frame is reused."""
     open_timeout: float = 5.0
@@ -179,3 +181,17 @@ class CameraConfig:
             raise ValueError(f"CameraConfig: image_size = {self.image_size}: must be in [16, 1024]")
         if not self.max_age > 0 or not self.open_timeout > 0:
             raise ValueError("CameraConfig: max_age and open_timeout must be > 0")
+        crop_side(self.crop, self.height, self.width)  # refuses a bad spelling or a crop beyond the frame
+
+
+def crop_side(crop: str, height: int, width: int) -> int | None:
+    """The side of the centre square ``crop`` cuts from a height x width frame (None: no crop)."""
+    if crop == "none":
+        return None
+    if crop == "center":
+        return min(height, width)
+    name, _, side = crop.partition(":")
+    if name != "center" or not side.isdigit() or not 16 <= int(side) <= min(height, width):
+        raise ValueError(f"CameraConfig.crop = {crop!r}: expected none, center or center:N with N in "
+                         f"[16, {min(height, width)}] px")
+    return int(side)
