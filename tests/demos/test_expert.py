@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from connector_bc.connectors import load_connector
-from connector_bc.demos.expert import (APPROACH, BACKOFF, PUSH, TWIST, CleanLabelExpert, HumanLikeExpert,
-                                      HumanLikeExpertConfig, operator_config)
+from connector_bc.demos.expert import (ALIGN_HEIGHT, APPROACH, BACKOFF, PUSH, TWIST, CleanLabelExpert,
+                                      DescendFirstExpert, HumanLikeExpert, HumanLikeExpertConfig, operator_config)
 from connector_bc.evaluation.runner import random_start_poses
 from connector_bc.rollout import run_episode
 from connector_bc.sim.env import ConnectorInsertionEnv
@@ -48,6 +48,24 @@ def test_inserts_with_a_damped_approach(connector):
     # The first version swung through the target 9.9 times per D demo on average (issue 13); this
     # one about once per axis (the wiggle adds a crossing now and then).
     assert np.mean([_swings(np.stack(t)) for t in traces]) <= 3
+
+
+def test_descend_first_goes_straight_down_above_its_height_then_aligns_and_inserts():
+    spec = load_connector("car_door")
+    expert = DescendFirstExpert(spec, seed=3)
+    traces: list[list[np.ndarray]] = []
+    poses = [np.array([6e-3, -5e-3, 12e-3, 0.05]), np.array([-8e-3, 7e-3, 9e-3, -0.06])]
+    results = []
+    for pose in poses:
+        traces.append([])
+        results += _rollout("car_door", expert, [pose], on_step=lambda t, obs, a, info: traces[-1].append(
+            np.asarray(info["privileged"]["relative_pose"])))
+    assert all(r.success for r in results)
+    for pose, trace in zip(poses, traces):
+        trace = np.stack(trace)
+        above = trace[trace[:, 2] > ALIGN_HEIGHT + 1e-3]
+        assert len(above) > 5 and np.abs(above[:, :2] - pose[:2]).max() < 1.0e-3  # down, hardly sideways
+        assert np.abs(trace[-1, :2]).max() < 0.5e-3  # then aligned and in
 
 
 def test_a_jam_makes_it_back_off_look_again_and_realign():
@@ -94,12 +112,13 @@ def test_the_registry_makes_both_demonstrators_and_names_the_known_ones():
 
     assert DEFAULT_DEMONSTRATOR == "human-like-1" and set(DEMONSTRATORS) == {
         "human-like-1", "human-like-2", "human-like-3", "human-like-1-dart", "human-like-2-coarse-sight",
-        "human-like-2-clean-labels", "human-like-4", "spiral"}
+        "human-like-2-clean-labels", "human-like-2-descend-first", "human-like-4", "spiral"}
     assert isinstance(make_demonstrator("human-like-1", Env()), HumanLikeExpertV1)
     assert isinstance(make_demonstrator("human-like-2", Env()), HumanLikeExpert)
     coarse = make_demonstrator("human-like-2-coarse-sight", Env())
     assert coarse.config.bias_lateral == 1.0e-3 and not coarse.config.yaw_from_corners
     assert isinstance(make_demonstrator("human-like-2-clean-labels", Env()), CleanLabelExpert)
+    assert isinstance(make_demonstrator("human-like-2-descend-first", Env()), DescendFirstExpert)
     assert type(make_demonstrator("spiral", Env())).__name__ == "SpiralSearch"
     with pytest.raises(ValueError, match="human-like-1, human-like-2, human-like-3, human-like-1-dart"):
         make_demonstrator("robot-like", Env())

@@ -8,6 +8,7 @@
 | ``human-like-1-dart`` | ``demos/perturbed.py`` (``make_dart_expert``) | human-like-1 whose executed action carries slow noise on fx, fy and tz while the store keeps its own action (DART): demos that show the way back from the drift BC falls into (issue 13) |
 | ``human-like-2-coarse-sight`` | ``demos/expert.py`` (``make_coarse_sight_expert``) | human-like-2 with a person's coarse sight of a small housing from a metre (1 mm, 2° bias): it must search by feel (issue 36) |
 | ``human-like-2-clean-labels`` | ``demos/expert.py`` (``make_clean_label_expert``) | human-like-2's very demos, but the store keeps its action before the per-step jitter and the tremor: what the label noise costs (issue 36) |
+| ``human-like-2-descend-first`` | ``demos/expert.py`` (``make_descend_first_expert``) | human-like-2 that brings the plug straight down to 3 mm above the mouth before it aligns: its corrections happen where the policy's 45° camera resolves the offset (issue 37) |
 | ``human-like-4`` | ``demos/scrubbing.py`` | human-like-2 that judges from a moment's look and, when the plug stops on the socket's face, slides it round and outwards until it drops: a person who aims to a millimetre; ``hardware-2``'s operator (issue 37) |
 | ``spiral`` | ``baselines/spiral.py`` (``make_demonstrator``) | the spiral search as a robot program: blind (F/T and its own TCP pose), so only a policy with the own-motion input can follow it (issue 36) |
 
@@ -28,6 +29,7 @@ DEMONSTRATORS: dict[str, str] = {
     "human-like-1-dart": "connector_bc.demos.perturbed:make_dart_expert",
     "human-like-2-coarse-sight": "connector_bc.demos.expert:make_coarse_sight_expert",
     "human-like-2-clean-labels": "connector_bc.demos.expert:make_clean_label_expert",
+    "human-like-2-descend-first": "connector_bc.demos.expert:make_descend_first_expert",
     "human-like-4": "connector_bc.demos.scrubbing",
     # a robot program, not a person: it reads the wrench as any search does, so it is not in READS_WRENCH
     "spiral": "connector_bc.baselines.spiral:make_demonstrator",

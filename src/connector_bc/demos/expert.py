@@ -339,6 +339,37 @@ class CleanLabelExpert(HumanLikeExpert):
         return self._with_tremor(self._output)
 
 
+ALIGN_HEIGHT = 3.0e-3
+"""``human-like-2-descend-first`` aligns only below this height above the mouth, m (issue 37)."""
+
+
+class DescendFirstExpert(HumanLikeExpert):
+    """``human-like-2-descend-first``: human-like-2 that first brings the plug straight down to
+    :data:`ALIGN_HEIGHT` above the socket and only then aligns it, as a person who looks closely
+    only once the plug is near does.
+
+    Why (issue 37): the policy's one camera looks down at 45°, so the plug's offset towards it (dy)
+    and its height move the image along one axis. A pose head trained on hindsight labels reads dy
+    to 0.5-0.7 mm below 3 mm and to 2.5-3.7 mm above (scripts/pose_head_probe.py, car door). human-
+    like-2 aligns from the start, where the policy cannot see what it corrects, and arrives aligned,
+    so its demos never show a correction near the face, where the policy could see one. This one
+    makes every lateral correction where the camera resolves it. Below the height, and in every
+    later phase, it is human-like-2."""
+
+    def _aim(self, seen: np.ndarray, velocity: np.ndarray, gain: float) -> tuple[float, float, float, float]:
+        fx, fy, push, yaw_t = super()._aim(seen, velocity, gain)
+        if self.phase == APPROACH and seen[2] > ALIGN_HEIGHT:
+            return 0.0, 0.0, push, 0.0  # down first: no lateral or yaw command above the height
+        return fx, fy, push, yaw_t
+
+
+def make_descend_first_expert(env, seed: int = 0) -> DescendFirstExpert:
+    """``human-like-2-descend-first`` (:class:`DescendFirstExpert`), with the profile's operator."""
+    realism = getattr(env.unwrapped, "realism", None)
+    config = operator_config(realism.operator) if realism is not None and realism.operator.enabled else None
+    return DescendFirstExpert(env.unwrapped.spec_connector, config=config, seed=seed)
+
+
 def operator_config(operator, base: HumanLikeExpertConfig | None = None) -> HumanLikeExpertConfig:
     """``base`` with the perception, lag and tremor of a realism profile's ``operator`` factor
     (``sim/realism.py``, which has the sources). Yaw is then judged directly (1-2°), not from the

@@ -15,6 +15,7 @@ pair with those and with each other). Beside each BC row, its demonstrator runs 
 | labels | ``human-like-2-clean-labels`` | what the tremor and jitter in the labels cost |
 | teacher (issue 37) | ``human-like-4``: the profile's sight, and a slide over the socket's face when the plug lands beside the mouth | the ``hardware-2`` operator: can BC clone a person who aims to a millimetre and finds the mouth by sliding |
 | sight, learned (issue 37) | ``--pose-head aux`` and ``input``: a head on the vision features trained on hindsight labels (the demo's last TCP pose, data/hindsight.py) | can BC learn the oracle's input from the camera, with labels a real UR has |
+| teacher (issue 37) | ``human-like-2-descend-first``: straight down to 3 mm above the mouth, then human-like-2 | a teacher whose corrections happen where the camera resolves them (the pose head's finding) |
 | sight, ROI (issue 37) | ``camera.crop=96``: the 96-px input cut as a 96-px square of the VGA frame around the socket (0.53 mm a px, the sensor's own), not a 206-px square resized (1.14 mm a px) | does the camera's resolution at the socket limit BC |
 
 The ROI row stops at the sensor's native resolution: a smaller crop would be resized up, and the
@@ -77,6 +78,7 @@ BUDGET_ROWS: tuple[BudgetRow, ...] = (
     BudgetRow("hindsight pose aux", "learned sight", pose_head="aux"),
     BudgetRow("hindsight pose input", "learned sight", pose_head="input"),
     BudgetRow("ROI crop 96 px", "sight, ROI", realism="camera.crop=96"),
+    BudgetRow("descend-first teacher", "teacher", demonstrator="human-like-2-descend-first", connectors=("car_door",)),
 )
 ORACLE_SIGMAS: dict[str, tuple[float, float]] = {r.label: tuple(float(v) for v in r.oracle_noise.split(","))
                                                   for r in BUDGET_ROWS if "oracle" in r.inputs}
@@ -98,7 +100,7 @@ VERDICT_ROWS: dict[str, tuple[str, ...]] = {
     "sight": ("oracle exact", "oracle 0.5mm/1deg", "oracle 1mm/2deg"),
     "motion": ("own motion",),
     "teacher": ("coarse-sight teacher", "coarse-sight teacher + motion", "spiral teacher", "spiral teacher + motion",
-                "sliding teacher"),
+                "sliding teacher", "descend-first teacher"),
     "labels": ("clean labels",),
     "learned sight": ("hindsight pose aux", "hindsight pose input"),
     "sight, ROI": ("ROI crop 96 px",),
