@@ -19,8 +19,10 @@ the truth. On the training demos the estimate is more accurate than on new poses
 them); the validation RMSE in the run log says how far it sees where it has not.
 
 The loss is ``action MSE + pose_weight * pose MSE``, the pose in mm / deg (the labels span a few
-units): with the default 0.1 the two terms are of the same order once the head has converged
-(action MSE ~0.02-0.05, pose MSE ~0.25 at 0.5 mm). Checkpoint selection stays on the action MSE.
+units). The default 0.1 was set before any run, not tuned. Measured on the car door (cpu preset,
+seed 0, issue 37): the validation action MSE ended at 0.0086 and the pose MSE near 1 (RMSE dx 0.26
+mm, dy 1.33 mm, yaw 1.06°), so the weighted pose term was about ten times the action term: the
+vision features serve the pose first. Checkpoint selection stays on the action MSE.
 """
 
 from __future__ import annotations
