@@ -55,27 +55,42 @@ def test_the_sampler_gives_the_current_steps_label_beside_an_unchanged_observati
     assert bool(sample[keys.POSE_MASK]) and keys.POSE not in plain[index]
 
 
-@pytest.mark.parametrize("mode", ["aux", "input"])
+@pytest.mark.parametrize("mode", ["aux", "input", "label"])
 def test_the_head_adds_its_loss_and_only_input_mode_feeds_the_action_head(mode):
     config = dataclasses.replace(get_preset("tiny"), pose_head=mode)
     torch.manual_seed(0)
     net = PolicyNetwork(config)
     plain = PolicyNetwork(get_preset("tiny"))
-    assert net.feature_dim == plain.feature_dim + (3 if mode == "input" else 0)
+    assert net.feature_dim == plain.feature_dim + (3 if mode in ("input", "label") else 0)
     images, wrench = net.example_inputs(4)
     target, pose = torch.zeros(4, config.horizon, 6), torch.ones(4, 3)
     loss, metrics = net.training_loss(images, wrench, target, None, pose=pose, pose_mask=torch.ones(4, dtype=torch.bool))
     action_only, _ = net.validation_loss(images, wrench, target, None)
     assert {"pose_mse", "pose_rmse/dx_mm", "pose_rmse/dyaw_deg"} <= set(metrics)
-    assert math.isclose(float(loss.detach()), float(action_only.detach()) + 0.1 * metrics["pose_mse"], rel_tol=1e-5)
+    if mode != "label":  # label mode's action term reads noisy labels in training, the estimate in validation
+        assert math.isclose(float(loss.detach()), float(action_only.detach()) + 0.1 * metrics["pose_mse"], rel_tol=1e-5)
     # the action loss alone never moves the head: in input mode its estimate enters detached
     net.zero_grad()
     action_only.backward()
     assert all(p.grad is None or torch.all(p.grad == 0) for p in net.pose.parameters())
 
 
+def test_label_mode_feeds_noisy_labels_in_training_and_the_estimate_otherwise():
+    from connector_bc.policy.pose_head import action_head_pose
+
+    config = dataclasses.replace(get_preset("tiny"), pose_head="label", pose_noise=(0.5, 1.0))
+    estimate, label = torch.zeros(2000, 3), torch.full((2000, 3), 2.0)
+    torch.manual_seed(0)
+    fed = action_head_pose(config, estimate, label, torch.ones(2000, dtype=torch.bool))
+    assert torch.allclose(fed.mean(0), label[0], atol=0.1)
+    assert torch.allclose(fed.std(0), torch.tensor([0.5, 0.5, 1.0]), atol=0.05)
+    masked = action_head_pose(config, estimate, label, torch.zeros(2000, dtype=torch.bool))
+    assert torch.equal(masked, estimate) and action_head_pose(config, estimate, None, None) is estimate
+    assert "pose_noise" in config.to_dict() and "pose_noise" not in dataclasses.replace(config, pose_head="input").to_dict()
+
+
 def test_an_unknown_mode_or_another_kind_is_refused():
-    with pytest.raises(ValueError, match="--pose-head both: known: off, aux, input"):
+    with pytest.raises(ValueError, match="--pose-head both: known: off, aux, input, label"):
         dataclasses.replace(get_preset("tiny"), pose_head="both")
     with pytest.raises(ValueError, match="--pose-head aux: for --policy bc only, not act"):
         dataclasses.replace(get_preset("tiny", kind="act"), pose_head="aux")

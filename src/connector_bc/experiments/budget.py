@@ -14,7 +14,7 @@ pair with those and with each other). Beside each BC row, its demonstrator runs 
 | teacher | ``human-like-2-coarse-sight`` (k = 10, 1); ``spiral`` without and with the motion input (k = 10; with motion also k = 1) | a teacher who searches by feel, as a person a metre away must: can BC clone a search |
 | labels | ``human-like-2-clean-labels`` | what the tremor and jitter in the labels cost |
 | teacher (issue 37) | ``human-like-4``: the profile's sight, and a slide over the socket's face when the plug lands beside the mouth | the ``hardware-2`` operator: can BC clone a person who aims to a millimetre and finds the mouth by sliding |
-| sight, learned (issue 37) | ``--pose-head aux`` and ``input``: a head on the vision features trained on hindsight labels (the demo's last TCP pose, data/hindsight.py) | can BC learn the oracle's input from the camera, with labels a real UR has |
+| sight, learned (issue 37) | ``--pose-head aux``, ``input`` and ``label``: a head on the vision features trained on hindsight labels (the demo's last TCP pose, data/hindsight.py) | can BC learn the oracle's input from the camera, with labels a real UR has |
 | teacher (issue 37) | ``human-like-2-descend-first``: straight down to 3 mm above the mouth, then human-like-2 | a teacher whose corrections happen where the camera resolves them (the pose head's finding) |
 | sight, ROI (issue 37) | ``camera.crop=96``: the 96-px input cut as a 96-px square of the VGA frame around the socket (0.53 mm a px, the sensor's own), not a 206-px square resized (1.14 mm a px) | does the camera's resolution at the socket limit BC |
 
@@ -77,6 +77,7 @@ BUDGET_ROWS: tuple[BudgetRow, ...] = (
     BudgetRow("sliding teacher", "teacher", demonstrator="human-like-4"),
     BudgetRow("hindsight pose aux", "learned sight", pose_head="aux"),
     BudgetRow("hindsight pose input", "learned sight", pose_head="input"),
+    BudgetRow("hindsight pose label-trained", "learned sight", pose_head="label"),
     BudgetRow("ROI crop 96 px", "sight, ROI", realism="camera.crop=96"),
     BudgetRow("descend-first teacher", "teacher", demonstrator="human-like-2-descend-first", connectors=("car_door",)),
 )
@@ -102,7 +103,7 @@ VERDICT_ROWS: dict[str, tuple[str, ...]] = {
     "teacher": ("coarse-sight teacher", "coarse-sight teacher + motion", "spiral teacher", "spiral teacher + motion",
                 "sliding teacher", "descend-first teacher"),
     "labels": ("clean labels",),
-    "learned sight": ("hindsight pose aux", "hindsight pose input"),
+    "learned sight": ("hindsight pose aux", "hindsight pose input", "hindsight pose label-trained"),
     "sight, ROI": ("ROI crop 96 px",),
 }
 """The rows whose difference from the reference answers each axis of the verdict."""

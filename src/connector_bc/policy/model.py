@@ -42,7 +42,7 @@ from connector_bc.data.inputs import PAPER_INPUTS, check_oracle_noise, extra_dim
 from connector_bc.policy.heads import HeadConfig, build_action_head
 from connector_bc.policy.kinds import POLICY_KINDS, ACTConfig, DiffusionConfig, network_class
 from connector_bc.policy.losses import ACTION_NAMES, masked_mse
-from connector_bc.policy.pose_head import PoseHead, check_pose_head, pose_loss
+from connector_bc.policy.pose_head import PoseHead, action_head_pose, check_pose_head, feeds_action_head, pose_loss
 from connector_bc.policy.sensor import SensorConfig, build_sensor_backbone
 from connector_bc.policy.vision import VisionConfig, build_vision_backbone
 
@@ -84,9 +84,11 @@ class PolicyConfig:
     features, trained on hindsight labels (policy/pose_head.py); kind bc only."""
     pose_weight: float = 0.1
     """The pose MSE's weight in the training loss (mm / deg units)."""
+    pose_noise: tuple[float, float] = (0.5, 1.0)
+    """Mode label: σ of the per-sample noise on the labels the action head trains on, mm and deg."""
 
     OPTIONAL_KEYS: ClassVar[tuple[str, ...]] = ("kind", "head", "act", "diffusion", "inputs", "oracle_noise",
-                                                "pose_head", "pose_weight")
+                                                "pose_head", "pose_weight", "pose_noise")
     """Keys :meth:`to_dict` leaves out where the kind does not use them (a checkpoint may lack them)."""
 
     def __post_init__(self) -> None:
@@ -103,6 +105,9 @@ class PolicyConfig:
         if extra_dim(self.inputs) and self.kind != "bc":
             raise ValueError(f"--inputs {','.join(self.inputs)}: extra inputs are for --policy bc only, not {self.kind}")
         check_pose_head(self.pose_head, self.pose_weight)
+        self.pose_noise = tuple(float(v) for v in self.pose_noise)
+        if len(self.pose_noise) != 2 or min(self.pose_noise) < 0:
+            raise ValueError(f"PolicyConfig.pose_noise = {self.pose_noise}: expected two sigmas >= 0, mm and deg")
         if self.pose_head != "off" and self.kind != "bc":
             raise ValueError(f"--pose-head {self.pose_head}: for --policy bc only, not {self.kind}")
 
@@ -123,6 +128,8 @@ class PolicyConfig:
             del d["oracle_noise"]
         if self.pose_head == "off":  # the paper's network: config.json as before the pose head
             del d["pose_head"], d["pose_weight"]
+        if self.pose_head != "label":  # checkpoints of the other modes stay as they were written
+            del d["pose_noise"]
         return d
 
 
@@ -137,17 +144,20 @@ class PolicyNetwork(nn.Module):
         self.vision = build_vision_backbone(config.vision, config.history, config.image_size)
         self.sensor = build_sensor_backbone(config.sensor, config.history, sensor_channels(config))
         self.pose = PoseHead(self.vision.out_features) if config.pose_head != "off" else None
-        self.feature_dim = self.vision.out_features + self.sensor.out_features + (3 if config.pose_head == "input" else 0)
+        self.feature_dim = self.vision.out_features + self.sensor.out_features + (3 if feeds_action_head(config.pose_head) else 0)
         self.head = build_action_head(config.head, self.feature_dim, config.horizon, ACTION_DIM)
 
-    def features_and_pose(self, images: torch.Tensor, wrench: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor | None]:
-        """(x (B, F), the pose head's estimate (B, 3) or None)."""
+    def features_and_pose(self, images: torch.Tensor, wrench: torch.Tensor, label: torch.Tensor | None = None,
+                          label_mask: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """(x (B, F), the pose head's estimate (B, 3) or None). ``label``: the hindsight labels of a
+        training batch, which mode ``label`` feeds the action head in place of the estimate."""
         # images: (B, k, H, W), wrench: (B, k, 6 + extras), both normalised
         vision = self.vision(images)
         parts = [vision, self.sensor(wrench)]
         pose = self.pose(vision) if self.pose is not None else None
-        if self.config.pose_head == "input":
-            parts.append(pose.detach())  # an estimator: the action loss does not bend it (policy/pose_head.py)
+        if feeds_action_head(self.config.pose_head):
+            # an estimator: the action loss does not bend it (policy/pose_head.py)
+            parts.append(action_head_pose(self.config, pose.detach(), label, label_mask))
         return torch.cat(parts, dim=1), pose
 
     def observation_features(self, images: torch.Tensor, wrench: torch.Tensor) -> torch.Tensor:
@@ -166,7 +176,7 @@ class PolicyNetwork(nn.Module):
                       pose_mask: torch.Tensor | None = None) -> tuple[torch.Tensor, dict[str, float]]:
         """MSE over the horizon (paper eq. 4), masked targets left out; with a pose head and its
         hindsight labels ``pose`` (B, 3), plus ``pose_weight`` x the pose MSE."""
-        x, estimate = self.features_and_pose(images, wrench)
+        x, estimate = self.features_and_pose(images, wrench, pose, pose_mask)
         loss, metrics = masked_mse(self.head(x), target, action_mask)  # pred: (B, h, 6)
         if estimate is not None and pose is not None:
             p_loss, p_metrics = pose_loss(estimate, pose, pose_mask)

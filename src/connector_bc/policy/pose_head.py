@@ -12,6 +12,13 @@ current step's (dx, dy, dyaw) in mm, mm, deg.
 | ``off`` | nothing (the paper's network; a checkpoint without the head) | vision + sensor features |
 | ``aux`` | an auxiliary loss only: it shapes the vision features to encode the pose | vision + sensor features |
 | ``input`` | the same loss, and its estimate, detached, joins the features: a learned stand-in for the oracle input | vision + sensor features + the estimate (3) |
+| ``label`` | as ``input`` at run time; in training the action head reads the hindsight label plus per-sample noise of ``pose_noise`` (0.5 mm, 1°) instead of the estimate | vision + sensor features + label or estimate (3) |
+
+Why ``label`` (issue 37): in ``input`` mode the action head trains on the head's estimates of the
+frames it was trained on, which are more precise than its estimates anywhere else, so it learns
+to trust a precision it does not have on new poses. ``label`` trains the action head as the
+budget's ``oracle 0.5mm/1deg`` row is trained (77 % on the car door, 75 % on D, seed 0) and runs
+it on the estimate: the difference from that row is what the estimate's own errors cost.
 
 In ``input`` mode the estimate is detached, so the action loss cannot bend it away from the pose:
 it stays an estimator, and the action head learns to act on an estimate, as the oracle rows act on
@@ -32,7 +39,7 @@ from torch import nn
 
 from connector_bc.data.hindsight import POSE_DIM
 
-POSE_HEAD_MODES: tuple[str, ...] = ("off", "aux", "input")
+POSE_HEAD_MODES: tuple[str, ...] = ("off", "aux", "input", "label")
 POSE_NAMES: tuple[str, ...] = ("dx_mm", "dy_mm", "dyaw_deg")
 
 
@@ -41,6 +48,24 @@ def check_pose_head(mode: str, weight: float) -> None:
         raise ValueError(f"--pose-head {mode}: known: {', '.join(POSE_HEAD_MODES)}")
     if not weight > 0:
         raise ValueError(f"--pose-weight {weight}: must be > 0")
+
+
+def feeds_action_head(mode: str) -> bool:
+    """Whether the action head reads a pose (modes input and label)."""
+    return mode in ("input", "label")
+
+
+def action_head_pose(config, estimate: torch.Tensor, label: torch.Tensor | None,
+                     label_mask: torch.Tensor | None) -> torch.Tensor:
+    """What the action head reads: the (detached) estimate, or in mode ``label`` with a training
+    batch's labels, each labelled sample's label plus Gaussian noise of ``config.pose_noise``."""
+    if config.pose_head != "label" or label is None:
+        return estimate
+    sigma_mm, sigma_deg = config.pose_noise
+    noisy = label + torch.randn_like(label) * label.new_tensor([sigma_mm, sigma_mm, sigma_deg])
+    if label_mask is None:
+        return noisy
+    return torch.where(label_mask[:, None], noisy, estimate)
 
 
 class PoseHead(nn.Module):
@@ -69,4 +94,5 @@ def pose_loss(pred: torch.Tensor, target: torch.Tensor, mask: torch.Tensor | Non
     return per_channel.mean(), metrics
 
 
-__all__ = ["POSE_HEAD_MODES", "POSE_NAMES", "PoseHead", "check_pose_head", "pose_errors", "pose_loss"]
+__all__ = ["POSE_HEAD_MODES", "POSE_NAMES", "PoseHead", "action_head_pose", "check_pose_head", "feeds_action_head",
+           "pose_errors", "pose_loss"]

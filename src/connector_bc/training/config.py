@@ -54,10 +54,11 @@ class TrainConfig:
     default: the preset's (wrench,image)."""
     oracle_noise: tuple[float, float] | None = None
     """With the oracle input: per-step Gaussian σ of its (dx, dy) in mm and of its yaw in deg."""
-    pose_head: Literal["off", "aux", "input"] | None = None
+    pose_head: Literal["off", "aux", "input", "label"] | None = None
     """--policy bc only: a head that estimates the plug's offset from the socket from the camera,
     trained on hindsight labels (the demo's last TCP pose; policy/pose_head.py): aux (its loss
-    only) or input (its estimate also joins the action head's features). Default: the preset's (off)."""
+    only), input (its estimate also joins the action head's features) or label (as input, but the
+    action head trains on the labels plus noise). Default: the preset's (off)."""
     pose_weight: float | None = None
     """With --pose-head: the pose MSE's weight in the loss (default 0.1)."""
     history: int | None = None
