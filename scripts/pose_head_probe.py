@@ -48,7 +48,9 @@ def main() -> None:
             batch = _collate([val[i] for i in idx])
             estimates.append(policy.pose_estimate(batch).numpy())
             labels.append(batch["pose"].numpy())
-            heights += [height_mm[val._index[i][0] + val._index[i][2]] for i in idx]
+            for i in idx:  # the sample's current step, where its label is
+                episode, t = val.sample_location(i)
+                heights.append(height_mm[store.episode_slice(episode).start + t])
     error = np.concatenate(estimates) - np.concatenate(labels)
     label = np.concatenate(labels)
     heights = np.asarray(heights)

@@ -113,5 +113,5 @@ def test_a_run_logs_the_heads_validation_rmse_and_its_checkpoint_acts(store, tmp
     s = policy.config.image_size
     action = policy.select_action({"image": np.zeros((s, s), np.uint8), "wrench": np.zeros(6, np.float32)})
     assert action.shape == (6,) and np.all(np.isfinite(action))
-    with pytest.raises(ValueError, match="--pose-weight 0.5: only with --pose-head aux or input"):
+    with pytest.raises(ValueError, match="--pose-weight 0.5: only with --pose-head aux, input or label"):
         TrainConfig(data=store.path, out=tmp_path / "x", pose_weight=0.5).check()

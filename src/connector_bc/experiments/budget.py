@@ -96,7 +96,7 @@ def row_realism(base: str, row: BudgetRow) -> str:
     return f"{base},{row.realism}" if ":" in base else f"{base}:{row.realism}"
 
 
-__all__ = ["CAR_DOOR_SPIRAL", "row_realism", "D_COARSE", "TEACHERS", "BUDGET_CONNECTORS", "BUDGET_ROWS", "BUDGET_TRIALS", "ORACLE_SIGMAS", "BudgetRow"]
+__all__ = ["CAR_DOOR_SPIRAL", "D_COARSE", "TEACHERS", "BUDGET_CONNECTORS", "BUDGET_ROWS", "BUDGET_TRIALS", "ORACLE_SIGMAS", "BudgetRow", "row_realism"]
 VERDICT_ROWS: dict[str, tuple[str, ...]] = {
     "sight": ("oracle exact", "oracle 0.5mm/1deg", "oracle 1mm/2deg"),
     "motion": ("own motion",),
@@ -107,5 +107,5 @@ VERDICT_ROWS: dict[str, tuple[str, ...]] = {
     "sight, ROI": ("ROI crop 96 px",),
 }
 """The rows whose difference from the reference answers each axis of the verdict."""
-NOT_BUILT = ("The ROI row stops at the webcam's native resolution (96 px of the VGA frame into 96 px, 0.53 mm a "
+ROI_NOTE = ("The ROI row stops at the webcam's native resolution (96 px of the VGA frame into 96 px, 0.53 mm a "
              "px): a smaller crop would be resized up and show detail the sensor cannot.")

@@ -14,7 +14,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from connector_bc.experiments.budget import (BUDGET_ROWS, CAR_DOOR_SPIRAL, D_COARSE, NOT_BUILT, ORACLE_SIGMAS,
+from connector_bc.experiments.budget import (BUDGET_ROWS, CAR_DOOR_SPIRAL, D_COARSE, ORACLE_SIGMAS, ROI_NOTE,
                                              VERDICT_ROWS)
 from connector_bc.experiments.report_tables import (BLUE, GREEN, Column, StudyReport, Table, _expected_seeds, _figure,
                                                     _num, _realism_note, failure_counts, fmt_rate, fmt_test,
@@ -165,7 +165,7 @@ def report_budget(manifest, results, paper, out: Path) -> StudyReport:
              "seeds with its 95 % Wilson interval. Differences are paired pose by pose (McNemar's exact test, p "
              "two-sided); '—' where a pair did not run.",
              "t_bc / t_demo: mean steps of BC's successful trials over the mean steps of its training demos.",
-             *_axis_notes(rows), CAR_DOOR_SPIRAL + ".", D_COARSE + ".", NOT_BUILT]
+             *_axis_notes(rows), CAR_DOOR_SPIRAL + ".", D_COARSE + ".", ROI_NOTE]
     notes += _pose_head_notes(manifest, results)
     for connector, probe in probes.items():
         notes.append(f"Webcam precision, {connector}: a ridge probe of the reference policy's vision features "

@@ -258,7 +258,7 @@ class BCCell:
     frozen: bool = False
     """efficientnet_lite0 with pretrained weights: frozen, on cached frame features (train --frozen)."""
     pose_head: str = "off"
-    """A pose head on hindsight labels (train --pose-head, policy/pose_head.py): off | aux | input."""
+    """A pose head on hindsight labels (train --pose-head, policy/pose_head.py): off | aux | input | label."""
     eval_poses: str = "stored"
     """stored: the dataset's J stored test poses (one set for every seed); fresh: ``trials`` poses
     drawn per seed from seed FRESH_SEED + seed (evaluate --seed), the poses of issues 16-18's fresh

@@ -80,7 +80,7 @@ class PolicyConfig:
     oracle_noise: tuple[float, float] = (0.0, 0.0)
     """With the oracle input: per-step σ of its (dx, dy), mm, and of its yaw, deg."""
     pose_head: str = "off"
-    """off | aux | input: a head that estimates the plug's offset from the socket from the vision
+    """off | aux | input | label: a head that estimates the plug's offset from the socket from the vision
     features, trained on hindsight labels (policy/pose_head.py); kind bc only."""
     pose_weight: float = 0.1
     """The pose MSE's weight in the training loss (mm / deg units)."""

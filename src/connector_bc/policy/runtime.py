@@ -202,7 +202,7 @@ class BCPolicy(nn.Module):
 
     def _pose_labels(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor | None]:
         """A pose head's targets, for the kinds that have one (bc with --pose-head)."""
-        if getattr(self.config, "pose_head", "off") == "off" or POSE not in batch:
+        if self.config.pose_head == "off" or POSE not in batch:
             return {}
         return {"pose": batch[POSE], "pose_mask": batch.get(POSE_MASK)}
 

@@ -131,7 +131,7 @@ class TrainConfig:
         if self.pose_head not in (None, "off") and self.policy != "bc":
             raise ValueError(f"--pose-head {self.pose_head}: only for --policy bc, not --policy {self.policy}")
         if self.pose_weight is not None and self.pose_head in (None, "off"):
-            raise ValueError(f"--pose-weight {self.pose_weight}: only with --pose-head aux or input")
+            raise ValueError(f"--pose-weight {self.pose_weight}: only with --pose-head aux, input or label")
         if self.init == "base" and self.base_run is None:
             raise ValueError("--init base: needs --base-run RUN (the run whose weights to start from)")
         only = {"inference_steps": "diffusion", "act_image_encoder": "act", "head": "bc"}

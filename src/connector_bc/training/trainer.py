@@ -228,7 +228,7 @@ def train_run(cfg: TrainConfig, seed: int, out: Path, sim_success: SimSuccess | 
                             max_episodes=cfg.max_demos, augment=AugmentConfig(enabled=cfg.augment), seed=seed,
                             learn_from=cfg.learn_from, operator_weight=cfg.operator_weight,
                             inputs=config.inputs, oracle_noise=config.oracle_noise,
-                            hindsight=getattr(config, "pose_head", "off") != "off")
+                            hindsight=config.pose_head != "off")
     base = None
     if cfg.init == "base":  # fine-tuning: the base run's weights, and its normalisation with them
         from connector_bc.policy.runtime import load_policy
@@ -316,7 +316,7 @@ def train_run(cfg: TrainConfig, seed: int, out: Path, sim_success: SimSuccess | 
             entry = {"epoch": epoch + 1, "train_loss": float(np.mean(losses)),
                      "val_mse": validation_mse(policy, val_set, device),
                      "samples_per_s": seen / max(elapsed, 1e-9), "seconds": elapsed}
-            if getattr(config, "pose_head", "off") != "off":
+            if config.pose_head != "off":
                 entry["val_pose_rmse"] = validation_pose_rmse(policy, val_set, device)
             if cfg.select_by == "sim-success":
                 policy.eval()
