@@ -135,11 +135,12 @@ def test_rows_matches_a_curves_x_and_keeps_its_baseline(tmp_path, fake_backend):
 
 def test_rows_of_the_budget_run_only_the_teachers_those_rows_clone(tmp_path, fake_backend):
     """A budget teacher's own run is needed only beside a row it taught: --rows 'reference' runs
-    human-like-2 on both connectors, not the spiral or the coarse-sight operator."""
+    human-like-2 on every connector the reference runs on (car door, D and A-C), not the spiral or
+    the coarse-sight operator."""
     backend = fake_backend()
     run_studies("budget", CPU, Paths(tmp_path), backend, rows=["reference"])
     teachers = [c for c in backend.ran if c.kind == "demonstrator"]
-    assert {c.data.demonstrator for c in teachers} == {"human-like-2"} and len(teachers) == 2 * len(CPU.seeds)
+    assert {c.data.demonstrator for c in teachers} == {"human-like-2"} and len(teachers) == 5 * len(CPU.seeds)
     assert {c.inputs for c in backend.ran if c.kind == "bc"} == {"wrench,image"}
     manifest = json.loads((tmp_path / "studies" / "budget.json").read_text())
     assert "J = 100 test trials per cell" in manifest["header"][0]  # the budget's J, not the scale's 30
@@ -152,8 +153,46 @@ def test_the_budgets_roi_row_runs_bc_and_its_teacher_in_its_own_twin_and_the_pos
     assert roi == {"hardware:camera.crop=96"}
     teachers = [c for c in backend.ran if c.kind == "demonstrator"]
     assert sorted({c.data.realism for c in teachers}) == ["hardware", "hardware:camera.crop=96"]
-    assert len(teachers) == 2 * 2 * len(CPU.seeds)  # the reference twin's (pose row) and the ROI twin's
+    # the reference twin's (pose row) and the ROI twin's, on the car door, D and A-C
+    assert len(teachers) == 5 * 2 * len(CPU.seeds)
     assert {c.data.realism for c in backend.ran if c.kind == "bc" and c.pose_head == "input"} == {"hardware"}
+
+
+def test_the_budgets_candidate_defaults_run_on_a_to_c_beside_the_spiral_and_the_other_rows_do_not(tmp_path, fake_backend):
+    """Issue 37: a default must hold on every Table IV connector, so the candidate rows also run on
+    A-C (the sets D's rows use), each with its teacher; ``--rows spiral`` runs the blind search
+    alone on every connector's poses."""
+    from connector_bc.experiments.budget import BUDGET_ROWS, CANDIDATE_CONNECTORS
+    from connector_bc.experiments.studies import STUDIES
+
+    entries = STUDIES["budget"].stages[0](CPU, {"derived": {}})
+    on_a = {e.role.get("row") for e in entries if e.role["connector"] == "A" and "row" in e.role}
+    assert on_a == {r.label for r in BUDGET_ROWS if r.connectors == CANDIDATE_CONNECTORS} == {
+        "reference", "hindsight pose input", "ROI crop 96 px", "ROI crop + pose input"}
+    a_cells = [e.cell for e in entries if e.role["connector"] == "A" and "row" in e.role]
+    d_cells = [e.cell for e in entries if e.role["connector"] == "D" and e.role.get("row") == "reference"]
+    assert {(c.data.setup, c.data.grid, c.data.val) for c in a_cells} == {
+        (d.data.setup, d.data.grid, d.data.val) for d in d_cells}
+    backend = fake_backend()
+    run_studies("budget", CPU, Paths(tmp_path), backend, rows=["spiral"])
+    assert {c.kind for c in backend.ran} == {"demonstrator"} and {c.data.demonstrator for c in backend.ran} == {"spiral"}
+    assert sorted({c.data.connector for c in backend.ran}) == sorted(CANDIDATE_CONNECTORS)
+
+
+def test_the_budget_page_pairs_each_row_with_the_spiral_on_the_same_poses():
+    from connector_bc.experiments.budget_report import budget_rows
+
+    def result(key, seed, wins):
+        episodes = [{"success": bool(w), "steps": 100, "start_pose": {"x": i}} for i, w in enumerate(wins)]
+        return key, {"seed": seed, "eval": {"success_rate": sum(wins) / len(wins), "successes": sum(wins),
+                                            "trials": len(wins), "episodes": episodes,
+                                            "failures": {"timeout": len(wins) - sum(wins)}}}
+
+    entries = [{"key": "bc", "role": {"row": "reference", "axis": "reference", "connector": "A"}},
+               {"key": "spiral", "role": {"teacher": "spiral", "connector": "A", "rows": []}}]
+    results = dict([result("bc", 0, [1, 0, 0, 0]), result("spiral", 0, [1, 1, 1, 1])])
+    (row,) = budget_rows({"entries": entries, "scale": {"seeds": [0]}}, results)
+    assert row["vs_spiral"].delta_points == -75.0 and row["gap"] is None
 
 
 def test_the_pretrained_studys_cpu_preset_row_is_the_budgets_reference_cell():
@@ -166,7 +205,7 @@ def test_the_pretrained_studys_cpu_preset_row_is_the_budgets_reference_cell():
 
     pretrained = cells("pretrained", CPU)
     reference = {c.key for role, c in cells("budget", CPU) if role.get("row") == "reference"}
-    assert {c.key for role, c in pretrained if role["row"] == "cpu preset"} == reference and len(reference) == 6
+    assert {c.key for role, c in pretrained if role["row"] == "cpu preset"} <= reference and len(reference) == 5 * 3
     lite0 = [c for role, c in pretrained if role["row"] != "cpu preset"]
     assert {(c.vision, c.frozen, c.data.image_size, c.eval_poses, c.trials) for c in lite0} == {
         ("efficientnet_lite0", True, 224, "fresh", 100)}

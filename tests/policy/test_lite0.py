@@ -114,3 +114,22 @@ def test_frozen_lite0_trains_only_its_projection_and_the_memo_gives_the_same_fea
     torch.testing.assert_close(again, from_frames)
     with pytest.raises(ValueError, match="only efficientnet_lite0 can be frozen"):
         VisionConfig(name="small_cnn", frozen=True)
+
+
+def test_the_frame_memo_keeps_a_frame_every_step_still_shows_however_long_ago_it_first_came():
+    """A still plug shows one frame for many steps: that frame, first stored long ago, is in every
+    stack since, so the memo must drop the least recently used frame, not the oldest stored."""
+    from connector_bc.policy.lite0 import FrameFeatureMemo
+
+    memo, encoded = FrameFeatureMemo(capacity=4), []
+
+    def encode(frames):
+        encoded.append(len(frames))
+        return frames.flatten(1)[:, :2].clone()
+
+    still = torch.zeros(3, 3)
+    for step in range(10):  # the still frame, then a new frame each step, in a stack of 2
+        stack = torch.stack([still, torch.full((3, 3), float(step + 1))])
+        out = memo(stack, encode)
+        torch.testing.assert_close(out, stack.flatten(1)[:, :2])
+    assert encoded == [2] + [1] * 9  # the still frame was encoded once

@@ -17,6 +17,7 @@ pair with those and with each other). Beside each BC row, its demonstrator runs 
 | sight, learned (issue 37) | ``--pose-head aux``, ``input`` and ``label``: a head on the vision features trained on hindsight labels (the demo's last TCP pose, data/hindsight.py) | can BC learn the oracle's input from the camera, with labels a real UR has |
 | teacher (issue 37) | ``human-like-2-descend-first``: straight down to 3 mm above the mouth, then human-like-2 | a teacher whose corrections happen where the camera resolves them (the pose head's finding) |
 | sight, ROI (issue 37) | ``camera.crop=96``: the 96-px input cut as a 96-px square of the VGA frame around the socket (0.53 mm a px, the sensor's own), not a 206-px square resized (1.14 mm a px) | does the camera's resolution at the socket limit BC |
+| candidate defaults (issue 37) | the reference, the pose head's ``input``, the ROI crop and both together also on A-C (:data:`CANDIDATE_CONNECTORS`), with the spiral on the same poses | does a row that wins on D win on every Table IV connector, and where does BC stand against the blind search |
 
 The ROI row stops at the sensor's native resolution: a smaller crop would be resized up, and the
 twin's supersampled render would then show detail the webcam cannot (sim/realism.CameraFactor).
@@ -29,6 +30,11 @@ from dataclasses import dataclass
 BUDGET_TRIALS = 100
 """Fresh test poses per seed for every row (the issue: 100)."""
 BUDGET_CONNECTORS: tuple[str, ...] = ("car_door", "D")
+CANDIDATE_CONNECTORS: tuple[str, ...] = (*BUDGET_CONNECTORS, "A", "B", "C")
+"""Where the candidate defaults run: a default must hold on every connector of Table IV (issue 37).
+On A-C only those rows run, and the spiral beside them (:data:`SPIRAL`)."""
+SPIRAL = "spiral"
+"""The blind search the product's BC must at least match (issue 37: BC - spiral >= 0)."""
 
 
 @dataclass(frozen=True)
@@ -56,7 +62,7 @@ D_COARSE = ("human-like-2 with coarse sight inserted 6 of 112 attempts on D unde
             "on the car door only")
 
 BUDGET_ROWS: tuple[BudgetRow, ...] = (
-    BudgetRow("reference", "reference"),
+    BudgetRow("reference", "reference", connectors=CANDIDATE_CONNECTORS),
     BudgetRow("reference k=1", "reference", history=1),
     BudgetRow("oracle exact", "sight", inputs="wrench,image,oracle"),
     BudgetRow("oracle 0.25mm/0.5deg", "sight", inputs="wrench,image,oracle", oracle_noise="0.25,0.5"),
@@ -68,7 +74,7 @@ BUDGET_ROWS: tuple[BudgetRow, ...] = (
               connectors=("car_door",)),
     BudgetRow("coarse-sight teacher + motion", "teacher", demonstrator="human-like-2-coarse-sight",
               inputs="wrench,image,motion", connectors=("car_door",)),
-    BudgetRow("spiral teacher", "teacher", demonstrator="spiral", connectors=("D",)),
+    BudgetRow("spiral teacher", "teacher", demonstrator=SPIRAL, connectors=("D",)),
     BudgetRow("spiral teacher + motion", "teacher", demonstrator="spiral", inputs="wrench,image,motion",
               connectors=("D",)),
     BudgetRow("spiral teacher + motion k=1", "teacher", demonstrator="spiral", inputs="wrench,image,motion", history=1,
@@ -76,9 +82,11 @@ BUDGET_ROWS: tuple[BudgetRow, ...] = (
     BudgetRow("clean labels", "labels", demonstrator="human-like-2-clean-labels"),
     BudgetRow("sliding teacher", "teacher", demonstrator="human-like-4"),
     BudgetRow("hindsight pose aux", "learned sight", pose_head="aux"),
-    BudgetRow("hindsight pose input", "learned sight", pose_head="input"),
+    BudgetRow("hindsight pose input", "learned sight", pose_head="input", connectors=CANDIDATE_CONNECTORS),
     BudgetRow("hindsight pose label-trained", "learned sight", pose_head="label"),
-    BudgetRow("ROI crop 96 px", "sight, ROI", realism="camera.crop=96"),
+    BudgetRow("ROI crop 96 px", "sight, ROI", realism="camera.crop=96", connectors=CANDIDATE_CONNECTORS),
+    BudgetRow("ROI crop + pose input", "sight, ROI", realism="camera.crop=96", pose_head="input",
+              connectors=CANDIDATE_CONNECTORS),
     BudgetRow("descend-first teacher", "teacher", demonstrator="human-like-2-descend-first", connectors=("car_door",)),
 )
 ORACLE_SIGMAS: dict[str, tuple[float, float]] = {r.label: tuple(float(v) for v in r.oracle_noise.split(","))
@@ -88,6 +96,13 @@ ORACLE_SIGMAS: dict[str, tuple[float, float]] = {r.label: tuple(float(v) for v i
 TEACHERS: tuple[str, ...] = tuple(dict.fromkeys(r.demonstrator for r in BUDGET_ROWS))
 """Every row's demonstrator: each runs on both connectors' fresh poses (its own success)."""
 
+
+def runs_teacher(row: BudgetRow, connector: str) -> bool:
+    """Whether the row's teacher runs on the connector's fresh poses: on the budget's two connectors
+    always (its own success), on A-C beside the row's BC, and the spiral everywhere (BC - spiral)."""
+    return connector in BUDGET_CONNECTORS or connector in row.connectors or row.demonstrator == SPIRAL
+
+
 def row_realism(base: str, row: BudgetRow) -> str:
     """The study's realism spec with the row's overrides: ``hardware`` + ``camera.crop=96`` ->
     ``hardware:camera.crop=96``."""
@@ -96,7 +111,6 @@ def row_realism(base: str, row: BudgetRow) -> str:
     return f"{base},{row.realism}" if ":" in base else f"{base}:{row.realism}"
 
 
-__all__ = ["CAR_DOOR_SPIRAL", "D_COARSE", "TEACHERS", "BUDGET_CONNECTORS", "BUDGET_ROWS", "BUDGET_TRIALS", "ORACLE_SIGMAS", "BudgetRow", "row_realism"]
 VERDICT_ROWS: dict[str, tuple[str, ...]] = {
     "sight": ("oracle exact", "oracle 0.5mm/1deg", "oracle 1mm/2deg"),
     "motion": ("own motion",),
@@ -104,8 +118,11 @@ VERDICT_ROWS: dict[str, tuple[str, ...]] = {
                 "sliding teacher", "descend-first teacher"),
     "labels": ("clean labels",),
     "learned sight": ("hindsight pose aux", "hindsight pose input", "hindsight pose label-trained"),
-    "sight, ROI": ("ROI crop 96 px",),
+    "sight, ROI": ("ROI crop 96 px", "ROI crop + pose input"),
 }
 """The rows whose difference from the reference answers each axis of the verdict."""
 ROI_NOTE = ("The ROI row stops at the webcam's native resolution (96 px of the VGA frame into 96 px, 0.53 mm a "
              "px): a smaller crop would be resized up and show detail the sensor cannot.")
+
+__all__ = ["BUDGET_CONNECTORS", "BUDGET_ROWS", "BUDGET_TRIALS", "CANDIDATE_CONNECTORS", "CAR_DOOR_SPIRAL", "D_COARSE",
+           "ORACLE_SIGMAS", "ROI_NOTE", "SPIRAL", "TEACHERS", "VERDICT_ROWS", "BudgetRow", "row_realism", "runs_teacher"]

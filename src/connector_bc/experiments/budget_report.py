@@ -1,7 +1,7 @@
 """The error budget's report page (issue 36, ``connector-bc study budget``): one row per
 (connector, budget row) with the teacher's own success beside BC's, every rate with its 95 %
-Wilson interval, each row against the reference by McNemar's exact test on the same fresh poses,
-the perception curve, and the points each axis moves.
+Wilson interval, each row against the reference and against the spiral by McNemar's exact test on
+the same fresh poses, the perception curve, and the points each axis moves.
 
 Rows pair pose by pose: every BC row and every teacher of one seed ran on the same fresh poses
 (seed 1000 + s), checked here before a paired test is made.
@@ -14,7 +14,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from connector_bc.experiments.budget import (BUDGET_ROWS, CAR_DOOR_SPIRAL, D_COARSE, ORACLE_SIGMAS, ROI_NOTE,
+from connector_bc.experiments.budget import (BUDGET_ROWS, CAR_DOOR_SPIRAL, D_COARSE, ORACLE_SIGMAS, ROI_NOTE, SPIRAL,
                                              VERDICT_ROWS)
 from connector_bc.experiments.report_tables import (BLUE, GREEN, Column, StudyReport, Table, _expected_seeds, _figure,
                                                     _num, _realism_note, failure_counts, fmt_rate, fmt_test,
@@ -52,6 +52,7 @@ def budget_rows(manifest: Mapping[str, Any], results: Mapping[str, Any]) -> list
                 continue
             seeds = {r["seed"] for r in mine}
             teacher = [r for r in teachers.get((connector, row.demonstrator, row.realism), []) if r["seed"] in seeds]
+            spiral = [r for r in teachers.get((connector, SPIRAL, ""), []) if r["seed"] in seeds]
             short = [r for r in bc.get((connector, f"{row.label} k=1"), []) if r["seed"] in seeds]
             steps = [e["steps"] for r in mine for e in r["eval"]["episodes"] if e["success"]]
             demo = [r["eval"]["mean_steps_demonstrations"] for r in mine if r["eval"].get("mean_steps_demonstrations")]
@@ -61,6 +62,7 @@ def budget_rows(manifest: Mapping[str, Any], results: Mapping[str, Any]) -> list
                 "teacher": pooled_rate(teacher) if teacher else None, "bc": pooled_rate(mine),
                 "seed_rates": ", ".join(f"{v:.0f}" for v in rates),
                 "gap": paired_test(mine, teacher) if teacher else None,
+                "vs_spiral": paired_test(mine, spiral) if spiral and row.demonstrator != SPIRAL else None,
                 "vs_reference": paired_test(mine, reference) if row.label != "reference" and reference else None,
                 "history_gain": paired_test(mine, short) if short else None,
                 "t_ratio": (sum(steps) / len(steps)) / (sum(demo) / len(demo)) if steps and demo else None,
@@ -75,6 +77,7 @@ def _table(rows: list[dict[str, Any]]) -> Table:
         Column("teacher_name", "Teacher"), Column("teacher", "Teacher's own SR % [95 % CI]", fmt_rate),
         Column("bc", "BC SR % [95 % CI]", fmt_rate), Column("seed_rates", "BC per seed %"),
         Column("gap", "BC - teacher (p)", fmt_test), Column("vs_reference", "vs reference (p)", fmt_test),
+        Column("vs_spiral", "BC - spiral (p)", fmt_test),
         Column("history_gain", "k = 10 - k = 1 (p)", fmt_test), Column("t_ratio", "t_bc / t_demo", _num(2)),
         Column("failures", "BC failures"), Column("seeds", "seeds"),
     ], rows)  # fmt: skip

@@ -23,6 +23,7 @@ writes a manifest per study (``OUT/studies/<name>.json``) that the report reads.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import json
 import math
@@ -53,8 +54,14 @@ class Entry:
     cell: Cell
     role: dict[str, Any]
 
+    @functools.cached_property
+    def key(self) -> str:
+        """The cell's key, hashed once: the manifest lists every entry's key after each finished cell
+        (a budget round of 250 entries spent a second a cell on it), and no profile changes mid-run."""
+        return self.cell.key
+
     def to_dict(self) -> dict[str, Any]:
-        return {"key": self.cell.key, "seed": self.cell.seed, "role": self.role}
+        return {"key": self.key, "seed": self.cell.seed, "role": self.role}
 
 
 Stage = Callable[[Scale, Mapping[str, Any]], list[Entry]]
@@ -273,9 +280,10 @@ def _connectors(scale: Scale, state: Mapping[str, Any]) -> list[Entry]:
 def _row_names(role: Mapping[str, Any]) -> list[str] | None:
     """What ``--rows`` matches: a table's row label, a curve's x (the demos study's m, so that
     ``--rows 10,25`` runs its cheap points first), or the rows a budget teacher serves (its own
-    run is needed only beside one of them); None (a baseline) is always run."""
+    run is needed only beside one of them) and its own name (``--rows spiral``: the blind search on
+    every connector's poses, without its BC rows); None (a baseline) is always run."""
     if "rows" in role:
-        return [str(r) for r in role["rows"]]
+        return [str(r) for r in (*role["rows"], *([role["teacher"]] if "teacher" in role else []))]
     name = role.get("row", role.get("x"))
     return None if name is None else [str(name)]
 
@@ -450,17 +458,22 @@ def budget_trials(scale: Scale) -> int:
 
 def _budget(scale: Scale, state: Mapping[str, Any]) -> list[Entry]:
     """Issue 36's error budget (experiments/budget.py): every row on the car door and D under
-    ``hardware`` (:func:`policies_scale`), on fresh poses per seed, each beside its demonstrator's
-    own run on the same poses."""
-    from connector_bc.experiments.budget import BUDGET_ROWS, row_realism
+    ``hardware`` (:func:`policies_scale`), the candidate defaults also on A-C, on fresh poses per
+    seed, each beside its demonstrator's own run on the same poses."""
+    from connector_bc.experiments.budget import BUDGET_ROWS, CANDIDATE_CONNECTORS, row_realism, runs_teacher
     from connector_bc.experiments.cells import DemonstratorCell
 
     scale = policies_scale(scale)
     state["derived"]["realism"] = scale.realism
     trials = budget_trials(scale)
+    datasets = dict(policy_datasets(scale))
+    datasets.update({c: dataset(scale, c, POSITIONING_SETUP, scale.grid_108, scale.val_108)
+                     for c in scale.connectors if c in CANDIDATE_CONNECTORS and c not in datasets})  # A-C as D
     entries, teachers = [], {}
-    for connector, data in dict(policy_datasets(scale)).items():
+    for connector, data in datasets.items():
         for row in BUDGET_ROWS:
+            if not runs_teacher(row, connector):
+                continue
             taught = dataclasses.replace(data, demonstrator=row.demonstrator, realism=row_realism(data.realism, row))
             for seed in scale.seeds:
                 teacher = DemonstratorCell(taught, trials, seed)
@@ -526,8 +539,8 @@ STUDIES: dict[str, Study] = {
                       "profile)", "policies", (_policies, _policies_demos)),
     "execution": Study("execution", "Chunk execution modes of the paper's network (car door and D, hardware "
                        "profile)", "execution", (_execution,)),
-    "budget": Study("budget", "Error budget: what BC sees, what it imitates, and label noise (car door and D, "
-                    "hardware profile, fresh poses)", "budget", (_budget,)),
+    "budget": Study("budget", "Error budget: what BC sees, what it imitates, and label noise (car door and D; "
+                    "the candidate defaults also on A-C; fresh poses)", "budget", (_budget,)),
     "pretrained": Study("pretrained", "The ImageNet EfficientNet-Lite0 against random init and the cpu preset "
                         "(car door and D, hardware profile, fresh poses)", "pretrained", (_pretrained,)),
 }
@@ -723,7 +736,7 @@ def plan_round(states: Sequence[StudyState], scale: Scale, results: Mapping[str,
 def write_manifest(paths: Paths, state: StudyState, scale: Scale, command: str, results: Mapping[str, Any],
                    backend: str = "") -> Path:
     entries = [e for stage in state.entries for e in stage]
-    done = sum(e.cell.key in results for e in entries)
+    done = sum(e.key in results for e in entries)
     trials = {getattr(e.cell, "trials", None) for e in entries}
     # a study that sets its own J (the budget's 100 fresh poses) says so, not the scale's 30
     header = scale.header(trials.pop() if len(trials) == 1 and None not in trials else None)

@@ -152,9 +152,14 @@ class FrameFeatureMemo:
         if new:
             for i, feature in zip(new, encode(frames[new]), strict=True):
                 self._features[digests[i]] = feature
-        while len(self._features) > self.capacity:  # dicts keep insertion order: drop the oldest
+        out = torch.stack([self._features[d] for d in digests])
+        # least recently used out: a still plug shows one frame for many steps, and that frame, first
+        # stored long ago, is in every stack since (the D rollout that dropped it failed, 2026-12-21)
+        for d in dict.fromkeys(digests):
+            self._features[d] = self._features.pop(d)
+        while len(self._features) > self.capacity:  # dicts keep insertion order: the front is the least recent
             self._features.pop(next(iter(self._features)))
-        return torch.stack([self._features[d] for d in digests])
+        return out
 
 
 class Lite0FrozenBackbone(nn.Module):
