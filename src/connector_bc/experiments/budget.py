@@ -93,8 +93,6 @@ ORACLE_SIGMAS: dict[str, tuple[float, float]] = {r.label: tuple(float(v) for v i
                                                   for r in BUDGET_ROWS if "oracle" in r.inputs}
 """The perception curve's x: (σ mm, σ deg) of each oracle row."""
 
-TEACHERS: tuple[str, ...] = tuple(dict.fromkeys(r.demonstrator for r in BUDGET_ROWS))
-"""Every row's demonstrator: each runs on both connectors' fresh poses (its own success)."""
 
 
 def runs_teacher(row: BudgetRow, connector: str) -> bool:
@@ -125,4 +123,4 @@ ROI_NOTE = ("The ROI row stops at the webcam's native resolution (96 px of the V
              "px): a smaller crop would be resized up and show detail the sensor cannot.")
 
 __all__ = ["BUDGET_CONNECTORS", "BUDGET_ROWS", "BUDGET_TRIALS", "CANDIDATE_CONNECTORS", "CAR_DOOR_SPIRAL", "D_COARSE",
-           "ORACLE_SIGMAS", "ROI_NOTE", "SPIRAL", "TEACHERS", "VERDICT_ROWS", "BudgetRow", "row_realism", "runs_teacher"]
+           "ORACLE_SIGMAS", "ROI_NOTE", "SPIRAL", "VERDICT_ROWS", "BudgetRow", "row_realism", "runs_teacher"]
