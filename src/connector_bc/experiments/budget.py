@@ -75,9 +75,9 @@ BUDGET_ROWS: tuple[BudgetRow, ...] = (
     BudgetRow("coarse-sight teacher + motion", "teacher", demonstrator="human-like-2-coarse-sight",
               inputs="wrench,image,motion", connectors=("car_door",)),
     BudgetRow("spiral teacher", "teacher", demonstrator=SPIRAL, connectors=("D",)),
-    BudgetRow("spiral teacher + motion", "teacher", demonstrator="spiral", inputs="wrench,image,motion",
+    BudgetRow("spiral teacher + motion", "teacher", demonstrator=SPIRAL, inputs="wrench,image,motion",
               connectors=("D",)),
-    BudgetRow("spiral teacher + motion k=1", "teacher", demonstrator="spiral", inputs="wrench,image,motion", history=1,
+    BudgetRow("spiral teacher + motion k=1", "teacher", demonstrator=SPIRAL, inputs="wrench,image,motion", history=1,
               connectors=("D",)),
     BudgetRow("clean labels", "labels", demonstrator="human-like-2-clean-labels"),
     BudgetRow("sliding teacher", "teacher", demonstrator="human-like-4"),
@@ -92,7 +92,6 @@ BUDGET_ROWS: tuple[BudgetRow, ...] = (
 ORACLE_SIGMAS: dict[str, tuple[float, float]] = {r.label: tuple(float(v) for v in r.oracle_noise.split(","))
                                                   for r in BUDGET_ROWS if "oracle" in r.inputs}
 """The perception curve's x: (σ mm, σ deg) of each oracle row."""
-
 
 
 def runs_teacher(row: BudgetRow, connector: str) -> bool:
