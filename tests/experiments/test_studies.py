@@ -179,6 +179,19 @@ def test_the_budgets_candidate_defaults_run_on_a_to_c_beside_the_spiral_and_the_
     assert sorted({c.data.connector for c in backend.ran}) == sorted(CANDIDATE_CONNECTORS)
 
 
+def test_rows_at_a_connector_runs_a_budget_row_on_that_connector_alone(tmp_path, fake_backend):
+    """``--rows 'ROI crop + pose input@D'``: the row's BC cells and its teacher on D only."""
+    backend = fake_backend()
+    run_studies("budget", CPU, Paths(tmp_path), backend, rows=["ROI crop + pose input@D"])
+    assert {c.data.connector for c in backend.ran} == {"D"}
+    bc = [c for c in backend.ran if c.kind == "bc"]
+    assert {(c.pose_head, c.data.realism) for c in bc} == {("input", "hardware:camera.crop=96")}
+    assert len(bc) == len(CPU.seeds) and {c.seed for c in bc} == set(CPU.seeds)
+    backend = fake_backend()
+    run_studies("budget", CPU, Paths(tmp_path / "b"), backend, rows=["reference@[AB]"])
+    assert sorted({c.data.connector for c in backend.ran}) == ["A", "B"]
+
+
 def test_the_budget_page_pairs_each_row_with_the_spiral_on_the_same_poses():
     from connector_bc.experiments.budget_report import budget_rows
 

@@ -66,7 +66,8 @@ class StudyArgs:
     rows: str | None = None
     """Comma-separated shell patterns: run only the cells of the rows they match, e.g. --rows
     'hardware - *' for the realism study's ablations, or the demos study's m: --rows 10,25,50
-    (the report lists the rest as missing)."""
+    (the report lists the rest as missing). ROW@CONNECTOR runs a row on matching connectors only:
+    --rows 'ROI crop*@D'."""
     dry_run: bool = False
     """List the missing cells (of every stage that can be planned from the results so far); run nothing."""
     report: bool = True

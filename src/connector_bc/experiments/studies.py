@@ -288,6 +288,21 @@ def _row_names(role: Mapping[str, Any]) -> list[str] | None:
     return None if name is None else [str(name)]
 
 
+def _wanted(role: Mapping[str, Any], patterns: Sequence[str]) -> bool:
+    """Whether ``--rows`` selects the entry. ``ROW@CONNECTOR`` narrows a pattern to the entries of
+    matching connectors (``--rows 'ROI crop*@D'``: the budget's ROI rows on D alone), because a
+    budget row runs on several connectors and one of them may be all a question needs."""
+    if (names := _row_names(role)) is None:
+        return True
+    for pattern in patterns:
+        row, _, connector = pattern.partition("@")
+        if connector and not fnmatch(str(role.get("connector", role.get("row", ""))), connector):
+            continue
+        if any(fnmatch(name, row) for name in names):
+            return True
+    return False
+
+
 def realism_rows() -> list[tuple[str, str]]:
     """(label, profile spec) of the realism study: ideal, hardware, hardware without each factor
     alone, and ideal with each factor alone."""
@@ -788,9 +803,7 @@ def run_studies(names: Sequence[str] | str, scale: Scale, paths: Paths, backend:
         missing = sorted((c for k, c in cells.items() if k not in results), key=estimated_cost, reverse=True)
         skipped_rows = 0
         if rows is not None:  # the other rows' cells stay planned (and counted), but are not run
-            wanted = {e.cell.key for e in entries
-                      if (names := _row_names(e.role)) is None
-                      or any(fnmatch(name, p) for name in names for p in rows)}
+            wanted = {e.cell.key for e in entries if _wanted(e.role, rows)}
             skipped_rows = sum(c.key not in wanted for c in missing)
             missing = [c for c in missing if c.key in wanted]
         _log(f"round {round_ + 1}: {len(cells)} cells, {len(cells) - len(missing) - skipped_rows} done, "
