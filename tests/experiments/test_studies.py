@@ -219,12 +219,15 @@ def test_the_pretrained_studys_cpu_preset_row_is_the_budgets_reference_cell():
     pretrained = cells("pretrained", CPU)
     reference = {c.key for role, c in cells("budget", CPU) if role.get("row") == "reference"}
     assert {c.key for role, c in pretrained if role["row"] == "cpu preset"} <= reference and len(reference) == 5 * 3
-    lite0 = [c for role, c in pretrained if role["row"] != "cpu preset"]
+    pose_input = {c.key for role, c in cells("budget", CPU) if role.get("row") == "hindsight pose input"
+                  and role["connector"] in ("car_door", "D")}
+    assert {c.key for role, c in pretrained if role["row"] == "budget's best: pose head input"} == pose_input
+    lite0 = [c for role, c in pretrained if role["row"] not in ("cpu preset", "budget's best: pose head input")]
     assert {(c.vision, c.frozen, c.data.image_size, c.eval_poses, c.trials) for c in lite0} == {
         ("efficientnet_lite0", True, 224, "fresh", 100)}
     assert {c.pretrained for c in lite0} == {"IMAGENET", None} and len(lite0) == 2 * 2 * 3
     paper = {role["row"] for role, _ in cells("pretrained", SCALES["paper"])}
-    assert "Lite0 ImageNet fine-tuned" in paper and len(paper) == 6
+    assert "Lite0 ImageNet fine-tuned" in paper and len(paper) == 7
 
 
 def test_rows_still_counts_the_done_cells_of_the_other_rows(tmp_path, fake_backend):

@@ -527,7 +527,7 @@ def _pretrained(scale: Scale, state: Mapping[str, Any]) -> list[Entry]:
                 if row.vision != "small_cnn":
                     cell = dataclasses.replace(cell, readout=None, pretrained=row.pretrained, frozen=row.frozen,
                                                stem_init=row.stem_init)
-                cell = dataclasses.replace(cell, trials=trials, eval_poses="fresh")
+                cell = dataclasses.replace(cell, trials=trials, eval_poses="fresh", pose_head=row.pose_head)
                 entries.append(Entry(cell, {"row": row.label, "connector": connector}))
     return entries
 
