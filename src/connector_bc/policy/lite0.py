@@ -140,8 +140,10 @@ class FrameFeatureMemo:
     step, so k - 1 of the k frames were seen the step before (one Lite0 pass a step, not k)."""
 
     def __init__(self, capacity: int = 64) -> None:
+        from collections import OrderedDict
+
         self.capacity = capacity
-        self._features: dict[bytes, torch.Tensor] = {}
+        self._features: OrderedDict[bytes, torch.Tensor] = OrderedDict()
 
     def __call__(self, frames: torch.Tensor, encode) -> torch.Tensor:
         """frames (N, H, W) -> (N, F), encoding only the frames not in the memo."""
@@ -155,10 +157,10 @@ class FrameFeatureMemo:
         out = torch.stack([self._features[d] for d in digests])
         # least recently used out: a still plug shows one frame for many steps, and that frame, first
         # stored long ago, is in every stack since (the D rollout that dropped it failed, 2026-12-21)
-        for d in dict.fromkeys(digests):
-            self._features[d] = self._features.pop(d)
-        while len(self._features) > self.capacity:  # dicts keep insertion order: the front is the least recent
-            self._features.pop(next(iter(self._features)))
+        for d in digests:
+            self._features.move_to_end(d)
+        while len(self._features) > self.capacity:
+            self._features.popitem(last=False)
         return out
 
 
