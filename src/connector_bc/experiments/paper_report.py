@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from connector_bc.experiments.baseline_table import BASELINES_FOLDER, baselines_table, load_baselines
+from connector_bc.experiments.fidelity import MAE_AIM, fidelity, fidelity_markdown
 from connector_bc.experiments.report import write_report
 from connector_bc.experiments.report_index import PAGE_CSS
 from connector_bc.experiments.report_tables import Claim, Column, StudyReport, Table, paper_values
@@ -183,6 +184,11 @@ def render(root: Path, to: Path | None = None) -> dict[str, Any]:
                      f"--json {esc(str(Path(root) / BASELINES_FOLDER))}/P.json</code>); a tuned stride search is tuned "
                      "under its own profile.</p>")
         parts.append(baselines_table(baselines).html())
+    points, mae = fidelity({f.label: f.reports for f in folders}, baselines)
+    parts.append("<h2 id='fidelity'>Fidelity: how close each profile comes to the paper</h2><p>The mean absolute "
+                 "error of μ_SR against the paper's points, on the calibration set (Fig. 3 and Fig. 4, what a profile "
+                 f"may be tuned on) and on the held-out set (Tables II-IV and the stride search); aim ≤ {MAE_AIM:.0f} "
+                 "points on both (issue 37; experiments/fidelity.py).</p>" + mae.html() + points.html())
     labels, claims = claims_table(folders)
     parts.append("<h2 id='claims'>Summary: does each claim of the paper hold in the twin?</h2><table><thead><tr>"
                  "<th>claim (source)</th>" + "".join(f"<th>{esc(label)}</th>" for label in labels) + "</tr></thead><tbody>")
@@ -193,7 +199,10 @@ def render(root: Path, to: Path | None = None) -> dict[str, Any]:
     index = to / "index.html"
     index.write_text("\n".join(parts))
     (to / "claims.md").write_text(claims_markdown(labels, claims))
-    return {"index": index, "folders": folders, "claims": claims, "labels": labels, "baselines": baselines}
+    (to / "fidelity.md").write_text(fidelity_markdown(points, mae) + "\n## The verdict on each claim of the paper\n\n"
+                                    + claims_markdown(labels, claims))
+    return {"index": index, "folders": folders, "claims": claims, "labels": labels, "baselines": baselines,
+            "fidelity": (points, mae)}
 
 
 def claims_markdown(labels: Sequence[str], claims: Sequence[Mapping[str, Any]]) -> str:
