@@ -89,6 +89,24 @@ def test_label_mode_feeds_noisy_labels_in_training_and_the_estimate_otherwise():
     assert "pose_noise" in config.to_dict() and "pose_noise" not in dataclasses.replace(config, pose_head="input").to_dict()
 
 
+def test_a_pose_override_replaces_the_estimate_the_action_head_reads_and_nothing_else():
+    """scripts/pose_source_probe.py runs a pose-input policy on the twin's true pose: the override
+    reaches the action head in the estimate's place; the estimate itself and the vision are unchanged."""
+    config = dataclasses.replace(get_preset("tiny"), pose_head="input")
+    torch.manual_seed(0)
+    net = PolicyNetwork(config).eval()
+    images, wrench = net.example_inputs(2)
+    with torch.no_grad():
+        x, estimate = net.features_and_pose(images, wrench)
+        net.pose_override = estimate.clone()
+        same, _ = net.features_and_pose(images, wrench)
+        net.pose_override = estimate + 5.0
+        moved, moved_estimate = net.features_and_pose(images, wrench)
+        net.pose_override = None
+    assert torch.allclose(same, x) and torch.allclose(moved_estimate, estimate)
+    assert torch.allclose(moved[:, -3:], estimate + 5.0) and torch.allclose(moved[:, :-3], x[:, :-3])
+
+
 def test_an_unknown_mode_or_another_kind_is_refused():
     with pytest.raises(ValueError, match="--pose-head both: known: off, aux, input, label"):
         dataclasses.replace(get_preset("tiny"), pose_head="both")

@@ -146,6 +146,9 @@ class PolicyNetwork(nn.Module):
         self.pose = PoseHead(self.vision.out_features) if config.pose_head != "off" else None
         self.feature_dim = self.vision.out_features + self.sensor.out_features + (3 if feeds_action_head(config.pose_head) else 0)
         self.head = build_action_head(config.head, self.feature_dim, config.horizon, ACTION_DIM)
+        self.pose_override: torch.Tensor | None = None
+        """A diagnostic only (scripts/pose_source_probe.py): (B, 3) poses, mm / mm / deg, that the
+        action head reads in place of the estimate; None on every product path."""
 
     def features_and_pose(self, images: torch.Tensor, wrench: torch.Tensor, label: torch.Tensor | None = None,
                           label_mask: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor | None]:
@@ -157,7 +160,8 @@ class PolicyNetwork(nn.Module):
         pose = self.pose(vision) if self.pose is not None else None
         if feeds_action_head(self.config.pose_head):
             # an estimator: the action loss does not bend it (policy/pose_head.py)
-            parts.append(action_head_pose(self.config, pose.detach(), label, label_mask))
+            fed = self.pose_override if self.pose_override is not None else pose.detach()
+            parts.append(action_head_pose(self.config, fed, label, label_mask))
         return torch.cat(parts, dim=1), pose
 
     def observation_features(self, images: torch.Tensor, wrench: torch.Tensor) -> torch.Tensor:
