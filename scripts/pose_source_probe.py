@@ -51,13 +51,12 @@ class TruePoseController:
 
 
 def _network(controller):
-    """The PolicyNetwork under an execution wrapper (policy/execution.py) or the policy itself."""
-    for name in ("network", "policy", "bc", "inner", "controller"):
-        inner = getattr(controller, name, None)
-        if inner is None:
-            continue
-        return inner if name == "network" else _network(inner)
-    raise ValueError(f"{type(controller).__name__}: no policy network found to override the pose of")
+    """The run's PolicyNetwork: the controller is the BCPolicy itself under the paper's receding
+    horizon, the only mode this probe runs (evaluate_run without an execution mode or residual)."""
+    network = getattr(controller, "network", None)
+    if network is None:
+        raise ValueError(f"{type(controller).__name__}: not a BC policy, so there is no pose estimate to override")
+    return network
 
 
 def main() -> None:

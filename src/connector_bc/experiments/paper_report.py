@@ -198,9 +198,10 @@ def render(root: Path, to: Path | None = None) -> dict[str, Any]:
     parts.append("</tbody></table></body></html>")
     index = to / "index.html"
     index.write_text("\n".join(parts))
-    (to / "claims.md").write_text(claims_markdown(labels, claims))
+    claims_md = claims_markdown(labels, claims)
+    (to / "claims.md").write_text(claims_md)
     (to / "fidelity.md").write_text(fidelity_markdown(points, mae) + "\n## The verdict on each claim of the paper\n\n"
-                                    + claims_markdown(labels, claims))
+                                    + claims_md)
     return {"index": index, "folders": folders, "claims": claims, "labels": labels, "baselines": baselines,
             "fidelity": (points, mae)}
 
