@@ -80,3 +80,41 @@ def test_a_tiny_improve_round_resumes_after_ctrl_c(tiny_run, tmp_path, monkeypat
     assert report["corrections"]["fresh"]["1"]["trials"] == 2 and (rep / "improve_report.png").is_file()
     assert "| 1 |" in (rep / "improve_report.md").read_text()
     assert main(["improve", "report", "--chains", str(out), "--baselines", str(out), "--out", str(rep)]) == 2
+
+
+@pytest.mark.slow
+def test_gate_none_stores_the_policys_own_successes_for_its_pose_head_only(tiny_run, tmp_path, monkeypatch):
+    import dataclasses
+
+    import connector_bc.rollout as rollout
+    from connector_bc.improve.loop import ImproveConfig, self_labelled_run
+
+    data, plain = tiny_run
+    with pytest.raises(ValueError, match=r"train_config.json: pose_head = off; --gate none"):
+        self_labelled_run(ImproveConfig(policy=plain, out=tmp_path / "x", rounds=1, episodes=1, gate="none"),
+                          plain, tmp_path / "x")
+    with pytest.raises(ValueError, match="--gate none: takes no --baseline"):
+        ImproveConfig(policy=plain, out=tmp_path / "y", gate="none", baseline="more-demos", demo_steps=5).check()
+    run = tmp_path / "pose_run"
+    assert main(["train", "--data", str(data), "--out", str(run), "--preset", "tiny", "--trials", "0", "--no-progress",
+                 "--threads", "1", "--pose-head", "input"]) == 0
+    real = rollout.run_episode
+    calls = []
+
+    def first_succeeds(*args, **kwargs):  # a tiny policy inserts nothing: let its first rollout count as one
+        assert kwargs.get("gate") is None  # the policy drives alone
+        result = real(*args, **kwargs)
+        calls.append(result)
+        return dataclasses.replace(result, success=len(calls) == 1)
+
+    monkeypatch.setattr(rollout, "run_episode", first_succeeds)
+    out = tmp_path / "self"
+    cfg = ImproveConfig(policy=run, out=out, rounds=1, episodes=2, gate="none", epochs=1, progress=False)
+    tuned, lines = self_labelled_run(cfg, run, out)
+    assert [line["stored"] for line in lines] == [True, False] and all(line["operator_steps"] == 0 for line in lines)
+    store = DemoStore.open(out / "data.zarr")
+    table = store.episodes_table()
+    assert (table["source"] == "policy").sum() == 1 and store.failed_table()["source"].tolist() == ["policy"]
+    assert (tuned / "best" / "model.safetensors").is_file()
+    assert json.loads((tuned / "train_config.json").read_text())["policy"]["pose_head"] == "input"
+    assert self_labelled_run(dataclasses.replace(cfg, resume=True), run, out)[1] == lines  # resumed, not re-run

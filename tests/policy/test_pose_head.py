@@ -133,3 +133,23 @@ def test_a_run_logs_the_heads_validation_rmse_and_its_checkpoint_acts(store, tmp
     assert action.shape == (6,) and np.all(np.isfinite(action))
     with pytest.raises(ValueError, match="--pose-weight 0.5: only with --pose-head aux, input or label"):
         TrainConfig(data=store.path, out=tmp_path / "x", pose_weight=0.5).check()
+
+
+def test_the_policys_own_rollouts_are_pose_labels_and_never_action_labels(tmp_path):
+    from connector_bc.data.store import EpisodeMeta
+    from connector_bc.data.synthetic import synthetic_episode
+
+    store = write_synthetic_store(tmp_path / "s.zarr", n_train=2, n_val=1, image_size=32, steps=(12, 16))
+    demos = DemoDataset(store, "train", SamplerConfig(history=3, horizon=2, hindsight=True))
+    rollout = synthetic_episode(np.random.default_rng(5), 14, 32, episode=3)
+    store.add_episode(rollout, EpisodeMeta("synthetic", "none", "policy", "train", -1, (0.0,) * 4, success=True,
+                                           seed=9))
+    mixed = DemoDataset(store, "train", SamplerConfig(history=3, horizon=2, hindsight=True, learn_from="operator"))
+    rows = [i for i in range(len(mixed)) if mixed.sample_location(i)[0] == 3]
+    assert len(rows) == len(rollout["action"])  # every step of it, though no operator drove it
+    assert all(not mixed[i][keys.ACTION_MASK].any() and bool(mixed[i][keys.POSE_MASK]) for i in rows)
+    np.testing.assert_array_equal(mixed.stats.wrench_mean, demos.stats.wrench_mean)  # the demos' statistics
+    one = DemoDataset(store, "train", SamplerConfig(history=3, horizon=2, hindsight=True, max_episodes=1))
+    assert {one.sample_location(i)[0] for i in range(len(one))} == {0, 3}  # max_episodes counts demos only
+    plain = DemoDataset(store, "train", SamplerConfig(history=3, horizon=2))
+    assert 3 not in {plain.sample_location(i)[0] for i in range(len(plain))}  # no pose head: no use for it

@@ -27,8 +27,14 @@ operator's corrections.
   the horizon that fall on policy steps are masked (``action.mask`` False): the policy learns only
   the operator's labels, from the states its own mistakes led to.
 
-``max_episodes`` counts the episodes that are not interventions; every intervention episode of the
-split is used.
+**The policy's own rollouts** (source ``policy`` in the training split; ``connector-bc improve
+--gate none``): samples for a pose head's hindsight labels only (``hindsight``), never action
+labels: ``action.mask`` is False throughout, because the policy's own actions are what BC is to
+improve on, not a teacher's. Without ``hindsight`` they are no samples at all, and they never enter
+the normalisation statistics (those stay the demos').
+
+``max_episodes`` counts the episodes that are not interventions or rollouts; every intervention
+and rollout episode of the split is used.
 
 **Extra inputs** (``SamplerConfig.inputs``, data/inputs.py): ``motion`` and ``oracle`` are appended
 to ``observation.wrench`` as further channels, (k, 6 + extra_dim); the oracle's noise is drawn
@@ -157,6 +163,7 @@ class DemoDataset(torch.utils.data.Dataset):
         self._arrays = _Arrays(self.store, ("image", "wrench", "action", *columns), in_memory)
         self._pose_labels = self._hindsight_labels() if config.hindsight else None
         self._operator = self.store.actors() == OPERATOR  # (T_total,) bool
+        self._rollout_steps = self._rollout_step_mask()  # (T_total,) bool: pose-label-only steps
         self.stats = stats if stats is not None else self._train_stats()
         self._index = self._build_index()  # (n, 3): global start of the episode, T, t
         if len(self._index) == 0:
@@ -200,15 +207,27 @@ class DemoDataset(torch.utils.data.Dataset):
 
     def _select(self, split: str) -> np.ndarray:
         episodes = self.store.split_indices(split)
+        if not self.config.hindsight:  # a rollout's only use is its pose label
+            episodes = episodes[~self._rollouts()[episodes]]
         m = self.config.max_episodes
         if m is None:
             return episodes
-        intervention = self._interventions()[episodes]
-        return np.sort(np.concatenate([episodes[~intervention][:m], episodes[intervention]]))
+        added = (self._interventions() | self._rollouts())[episodes]
+        return np.sort(np.concatenate([episodes[~added][:m], episodes[added]]))
 
     def _interventions(self) -> np.ndarray:
         """(E,) bool: which episodes of the store are interventions."""
         return self.store.episodes_table()["source"].astype(str) == "intervention"
+
+    def _rollouts(self) -> np.ndarray:
+        """(E,) bool: which episodes of the store are the policy's own rollouts (module docstring)."""
+        return self.store.episodes_table()["source"].astype(str) == "policy"
+
+    def _rollout_step_mask(self) -> np.ndarray:
+        steps = np.zeros(self.store.n_steps, bool)
+        for e in np.flatnonzero(self._rollouts()):
+            steps[self.store.episode_slice(int(e))] = True
+        return steps
 
     def _sample_weights(self) -> np.ndarray | None:
         """(n,) float64 sampling weights, or None for uniform (module docstring, "Who acted")."""
@@ -226,6 +245,7 @@ class DemoDataset(torch.utils.data.Dataset):
 
     def _train_stats(self) -> NormStats:
         train = self.episodes if self.split == "train" else self._select("train")
+        train = train[~self._rollouts()[train]]  # the demos' statistics, with or without rollouts
         if len(train) == 0:
             raise ValueError(f"{self.store.path}: no training episodes to compute normalisation statistics from")
         return compute_stats(self._per_episode("wrench", train), self._per_episode("image", train), self.config.std_floor)
@@ -248,7 +268,7 @@ class DemoDataset(torch.utils.data.Dataset):
             length = sl.stop - sl.start
             last = length - 1 if self.config.episode_end == "pad" else length - self.config.horizon
             t = np.arange(0, last + 1)
-            if self.config.learn_from == "operator":
+            if self.config.learn_from == "operator" and not self._rollout_steps[sl.start]:
                 t = t[self._operator[sl.start + t]]
             rows.append(np.stack([np.full_like(t, sl.start), np.full_like(t, length), t], axis=1))
         return np.concatenate(rows) if rows else np.zeros((0, 3), np.int64)
@@ -294,6 +314,8 @@ class DemoDataset(torch.utils.data.Dataset):
         act_idx = start + np.minimum(rel_a, length - 1)  # past the end: repeat the last action
         if self.config.learn_from == "operator":
             act_mask = act_mask & self._operator[act_idx]  # the policy's own steps are no labels
+        if self._rollout_steps[start]:
+            act_mask = np.zeros_like(act_mask)  # a rollout teaches the pose head only
 
         if self.frame_features is not None:  # (k, F); the last row is the zero frame's
             images = self.frame_features[np.where(obs_mask, obs_idx, len(self.frame_features) - 1)]

@@ -259,6 +259,12 @@ class BCCell:
     """efficientnet_lite0 with pretrained weights: frozen, on cached frame features (train --frozen)."""
     pose_head: str = "off"
     """A pose head on hindsight labels (train --pose-head, policy/pose_head.py): off | aux | input | label."""
+    pose_rollouts: int = 0
+    """With a pose head: after training, N rollouts of the policy alone on fresh poses of its own
+    stream, whose successes label the pose head on the states BC visits, then a fine-tune of
+    ``pose_rollout_epochs`` (``improve --gate none``, one round); the cell evaluates that run. 0: none."""
+    pose_rollout_epochs: int = 5
+    """The fine-tune's epochs: half the cpu preset's 10, for the cost (not tuned)."""
     eval_poses: str = "stored"
     """stored: the dataset's J stored test poses (one set for every seed); fresh: ``trials`` poses
     drawn per seed from seed FRESH_SEED + seed (evaluate --seed), the poses of issues 16-18's fresh
@@ -268,7 +274,8 @@ class BCCell:
     DEFAULT_OUT_OF_KEY: ClassVar[dict[str, Any]] = {"policy": "bc", "execution": "first", "inputs": "wrench,image",
                                                     "oracle_noise": "0,0", "eval_poses": "stored",
                                                     "numerics": 1, "stem_init": "reinit", "frozen": False,
-                                                    "pose_head": "off"}
+                                                    "pose_head": "off", "pose_rollouts": 0,
+                                                    "pose_rollout_epochs": 5}
     """Fields left out of the key while they hold these values (the cells made before they existed)."""
 
     def config(self) -> dict[str, Any]:
@@ -307,6 +314,8 @@ class BCCell:
             execute += f" --inputs {self.inputs}" + (f" noise {self.oracle_noise}" if "oracle" in self.inputs else "")
         if self.pose_head != "off":
             execute += f" --pose-head {self.pose_head}"
+        if self.pose_rollouts:
+            execute += f" + {self.pose_rollouts} own rollouts"
         if self.data.demonstrator != "human-like-2":
             execute += f" demos {self.data.demonstrator}"
         if self.eval_poses != "stored":
@@ -351,8 +360,19 @@ class BCCell:
             tick = time.perf_counter()
             # cells that share the run (other execution modes; another study process on the same
             # folder) wait here for one trainer, then find the run finished
-            with file_lock(run_dir / "train.lock"):
-                summary = train_run(self.train_config(store, run_dir, ctx), self.seed, run_dir, sim_success=validation_success)
+            rollouts = None
+            if self.pose_rollouts:  # the base run is the plain row's, shared with it
+                base_dir = ctx.paths.runs / dataclasses.replace(self, pose_rollouts=0, pose_rollout_epochs=5).run_key
+                base_dir.mkdir(parents=True, exist_ok=True)
+                with file_lock(base_dir / "train.lock"):
+                    train_run(self.train_config(store, base_dir, ctx), self.seed, base_dir, sim_success=validation_success)
+                with file_lock(run_dir / "train.lock"):
+                    run_dir, rollouts = self._self_label(base_dir, run_dir, ctx)
+                summary = json.loads((run_dir / "summary.json").read_text())
+            else:
+                with file_lock(run_dir / "train.lock"):
+                    summary = train_run(self.train_config(store, run_dir, ctx), self.seed, run_dir,
+                                        sim_success=validation_success)
             train_s = time.perf_counter() - tick
             tick = time.perf_counter()
             execution = self.execution_config()
@@ -366,7 +386,7 @@ class BCCell:
                                         image_size=policy.config.image_size)
             latency_s = time.perf_counter() - tick
         epochs = summary["epochs"]
-        return {
+        result = {
             "train": {k: summary.get(k) for k in ("best_epoch", "val_mse", "min_val_mse", "select_by")}
             | {"epochs": epochs},
             "eval": _eval_fields(evaluation),
@@ -380,6 +400,20 @@ class BCCell:
                 "train_device": summary.get("device"),
             },
         }
+        if rollouts is not None:
+            result["pose_rollouts"] = {"rollouts": len(rollouts), "successes": sum(r["success"] for r in rollouts),
+                                       "stored": sum(r["stored"] for r in rollouts),
+                                       "val_pose_rmse": summary.get("val_pose_rmse")}
+        return result
+
+    def _self_label(self, base_dir: Path, out: Path, ctx: CellContext) -> tuple[Path, list[dict[str, Any]]]:
+        """``improve --gate none``, one round of ``pose_rollouts`` rollouts (improve/loop.py)."""
+        from connector_bc.improve.loop import ImproveConfig, self_labelled_run
+
+        cfg = ImproveConfig(policy=base_dir, out=out, rounds=1, episodes=self.pose_rollouts, gate="none",
+                            epochs=self.pose_rollout_epochs, seed=self.seed, resume=True, threads=ctx.threads,
+                            progress=False)
+        return self_labelled_run(cfg, base_dir, out)
 
 
 class _EvaluationCell:

@@ -501,7 +501,8 @@ def _budget(scale: Scale, state: Mapping[str, Any]) -> list[Entry]:
                     continue
                 cell = dataclasses.replace(bc_cell(scale, taught, seed, history=row.history, horizon=10),
                                            trials=trials, inputs=row.inputs, oracle_noise=row.oracle_noise,
-                                           pose_head=row.pose_head, eval_poses="fresh")
+                                           pose_head=row.pose_head, pose_rollouts=row.pose_rollouts,
+                                           eval_poses="fresh")
                 entries.append(Entry(cell, {"row": row.label, "axis": row.axis, "connector": connector}))
     return entries + list(teachers.values())
 

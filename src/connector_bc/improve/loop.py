@@ -15,6 +15,13 @@ One round r = 1..R, starting from the policy of round r-1 (round 0 is ``--policy
    corrections weighted (``--learn-from all --operator-weight W``);
 4. evaluate on the run's stored test poses (``--trials``).
 
+``--gate none`` (self-labelling, issue 37): no operator. The policy drives alone, and each rollout
+it finishes is stored (``source = policy``) for the hindsight pose labels of its frames: a successful
+insertion's last TCP pose is the socket's, as for a demo (data/hindsight.py), so a pose head
+(``train --pose-head``) learns to see on the states BC itself visits, not only on the demonstrator's.
+Those episodes are never action labels (data/dataset.py); a failed rollout has no label and is only
+counted. It needs a base run with a pose head, and it takes no ``--baseline``.
+
 ``--fresh-trials N``: after the last round, round 0 and the last round are also evaluated on N
 fresh poses of the tolerance region (``evaluation.runner.random_start_poses`` with
 :func:`fresh_eval_seed`), drawn from their own stream: never a test pose, never a rollout pose.
@@ -93,6 +100,9 @@ class ImproveConfig:
     """Seed of the fresh rollout poses and of the operator."""
     demonstrator: str = "human-like-2"
     """The twin's operator (demos/demonstrators.py); it must not read the wrench."""
+    gate: Literal["operator", "none"] = "operator"
+    """operator: the twin's operator watches and takes over (HG-DAgger); none: the policy drives alone
+    and its successful rollouts teach its pose head only (the module docstring)."""
     realism: str | None = None
     """Realism profile of the rollouts and evaluations (sim/realism.py); default: the run's."""
     other_realism: bool = False
@@ -116,6 +126,9 @@ class ImproveConfig:
                 raise ValueError(f"--{name.replace('_', '-')} {value}: must be >= {low}")
         if self.operator_weight is not None and not self.operator_weight > 0:
             raise ValueError(f"--operator-weight {self.operator_weight}: must be > 0")
+        if self.gate == "none" and self.baseline != "none":
+            raise ValueError(f"--gate none: takes no --baseline (got {self.baseline}); the policy's own rollouts "
+                             "have no operator effort to match")
         if self.baseline == "more-demos" and (self.match is None) == (self.demo_steps is None):
             raise ValueError("--baseline more-demos: give exactly one of --match IMPROVE_DIR or --demo-steps N")
         from connector_bc.demos.demonstrators import READS_WRENCH, check_demonstrator
@@ -202,6 +215,15 @@ def _record(store, buffer, result, *, spec, setup: str, source: str, pose: np.nd
                                                source=source, attempt=0))
 
 
+def _check_pose_head(run: Path) -> None:
+    """``--gate none`` teaches a pose head: the base run must have one."""
+    path = run / "train_config.json"
+    mode = json.loads(path.read_text())["policy"].get("pose_head", "off") if path.is_file() else "off"
+    if mode == "off":
+        raise ValueError(f"{path}: pose_head = off; --gate none stores the policy's rollouts for a pose head's "
+                         "labels only: train the base run with --pose-head input (or aux, label)")
+
+
 class _Chain:
     """One improve chain: a base run, its store copy, its rounds."""
 
@@ -219,6 +241,8 @@ class _Chain:
         self.spec = spec_from_attrs(base_store.attrs, str(base_store.path))
         self.setup = base_store.attrs.get("setup", "car_door")
         self.train_args = _train_args(base_run)
+        if cfg.gate == "none":
+            _check_pose_head(Path(base_run))
         self.data = Path(cfg.data) if cfg.data is not None else self.out / "data.zarr"
         if self.data.resolve() == Path(base_store.path).resolve():
             raise ValueError(f"--data {self.data}: is the run's own dataset; improve writes a copy (leave --data out)")
@@ -327,8 +351,9 @@ class _Chain:
         env = ConnectorInsertionEnv(self.spec, self.setup, image_size=image_size, realism=self.realism)
         done = {line["index"]: line for line in lines}
         # a logged rollout whose episode was not committed runs again
-        redo = {i for i, line in done.items()
-                if line["operator_steps"] > 0 and tuple(np.round(line["start_pose_m"], 12)) not in stored}
+        self_labels = cfg.gate == "none"
+        redo = {i for i, line in done.items() if (line["operator_steps"] > 0 or self_labels)
+                and tuple(np.round(line["start_pose_m"], 12)) not in stored}
         lines = [line for line in lines if line["index"] not in redo]
         log_path.write_text("".join(json.dumps(line) + "\n" for line in lines))
         done = {line["index"]: line for line in lines}
@@ -353,11 +378,13 @@ class _Chain:
                 if baseline:
                     result = run_episode(robot, operator, pose, on_record=buffer.add, max_steps=env.max_steps,
                                          gate=_Always())
+                elif self_labels:
+                    result = run_episode(robot, policy, pose, on_record=buffer.add, max_steps=env.max_steps)
                 else:
                     gate = TwinOperatorGate(operator, self.spec, seed=seed, force_limit=FORCE_LIMIT)
                     result = run_episode(robot, policy, pose, on_record=buffer.add, max_steps=env.max_steps,
                                          gate=gate)
-                keep = len(buffer) > 0 and result.operator_steps > 0
+                keep = len(buffer) > 0 and (result.operator_steps > 0 or self_labels)
                 line = {"round": round_, "index": index, "start_pose_m": [float(v) for v in pose], "seed": seed,
                         "success": bool(result.success), "steps": int(len(buffer)),
                         "operator_steps": int(result.operator_steps), "failure": result.failure,
@@ -366,7 +393,8 @@ class _Chain:
                     f.write(json.dumps(line) + "\n")
                 if keep:
                     _record(self.store, buffer, result, spec=self.spec, setup=self.setup,
-                            source="expert" if baseline else "intervention", pose=pose, seed=seed)
+                            source="expert" if baseline else "policy" if self_labels else "intervention",
+                            pose=pose, seed=seed)
                 done[index] = line
                 bar.update(1 if n is not None else line["operator_steps"])
                 index += 1
@@ -460,11 +488,23 @@ def improve_chain(cfg: ImproveConfig, base_run: Path, out: Path) -> dict[str, An
         rows.append(_row(round_, chain.evaluate(round_), lines, rows[-1]["operator_steps_cumulative"]))
     table = {"policy": str(base_run), "out": str(out), "data": str(chain.data), "update": cfg.update,
              "learn_from": cfg.learn_from, "baseline": cfg.baseline, "realism": chain.realism.spec,
-             "connector": chain.spec.name, "gate": asdict(TwinGateConfig()), "rounds": rows}
+             "connector": chain.spec.name, "gate": asdict(TwinGateConfig()) if cfg.gate == "operator" else "none",
+             "rounds": rows}
     if cfg.fresh_trials:
         table["fresh"] = {r: _fresh_row(chain.evaluate_fresh(r)) for r in (0, cfg.rounds)}
     write_table(table, Path(out))
     return table
+
+
+def self_labelled_run(cfg: ImproveConfig, base_run: Path, out: Path) -> tuple[Path, list[dict[str, Any]]]:
+    """One ``--gate none`` round without the chain's evaluations: (the fine-tuned run, the rollouts'
+    log). A study's cell evaluates the run on its own fresh poses (experiments/cells.py)."""
+    if cfg.gate != "none" or cfg.rounds != 1:
+        raise ValueError(f"self_labelled_run: one round of --gate none, got gate {cfg.gate}, rounds {cfg.rounds}")
+    chain = _Chain(cfg.check(), base_run, out)
+    lines = chain.rollouts(1)
+    chain.train(1)
+    return chain.run_dir(1), lines
 
 
 def improve(cfg: ImproveConfig) -> list[dict[str, Any]]:
@@ -516,8 +556,10 @@ def aggregate_tables(tables: list[dict[str, Any]]) -> dict[str, Any]:
 
 def markdown(table: dict[str, Any]) -> str:
     seeds = table.get("seeds", 1)
-    head = (f"# improve: {table['connector']}, realism {table['realism']}, update {table['update']}, learn from "
-            f"{table['learn_from']}{', baseline ' + table['baseline'] if table['baseline'] != 'none' else ''}, "
+    learn = ("pose labels of its own rollouts (no operator)" if table.get("gate") == "none"
+             else f"learn from {table['learn_from']}")
+    head = (f"# improve: {table['connector']}, realism {table['realism']}, update {table['update']}, {learn}"
+            f"{', baseline ' + table['baseline'] if table['baseline'] != 'none' else ''}, "
             f"{seeds} seed(s)\n\n")
     cols = ["round", "test success", "SR %", "t_bc / t_demo", "operator steps", "cumulative", "rollouts",
             "with take-over", "take-overs", "stored", "rollout success", "reasons"]
@@ -574,4 +616,4 @@ def plot(table: dict[str, Any], path: Path) -> None:
 
 
 __all__ = ["ImproveConfig", "ImproveInterrupted", "fresh_eval_seed", "fresh_poses", "improve", "improve_chain", "markdown",
-           "rollout_seed"]
+           "rollout_seed", "self_labelled_run"]
