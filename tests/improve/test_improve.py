@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 from connector_bc.cli import main
@@ -105,7 +106,7 @@ def test_gate_none_stores_the_policys_own_successes_for_its_pose_head_only(tiny_
         assert kwargs.get("gate") is None  # the policy drives alone
         result = real(*args, **kwargs)
         calls.append(result)
-        return dataclasses.replace(result, success=len(calls) == 1)
+        return dataclasses.replace(result, success=True) if len(calls) == 1 else result
 
     monkeypatch.setattr(rollout, "run_episode", first_succeeds)
     out = tmp_path / "self"
@@ -118,3 +119,27 @@ def test_gate_none_stores_the_policys_own_successes_for_its_pose_head_only(tiny_
     assert (tuned / "best" / "model.safetensors").is_file()
     assert json.loads((tuned / "train_config.json").read_text())["policy"]["pose_head"] == "input"
     assert self_labelled_run(dataclasses.replace(cfg, resume=True), run, out)[1] == lines  # resumed, not re-run
+
+    # --recover spiral: the failed rollout is labelled where the spiral then finds the socket
+    with pytest.raises(ValueError, match="--recover spiral: only with --gate none"):
+        ImproveConfig(policy=run, out=tmp_path / "z", recover="spiral").check()
+    calls.clear()
+    found = tmp_path / "found"
+    cfg = dataclasses.replace(cfg, out=found, recover="spiral")
+    _, lines = self_labelled_run(cfg, run, found)
+    assert [line["socket_found"] for line in lines] == [False, True]  # the spiral inserts D under ideal
+    assert [line["stored"] for line in lines] == [True, True]
+    store = DemoStore.open(found / "data.zarr")
+    table = store.episodes_table()
+    assert table["source"][-2:].tolist() == ["policy", "policy"] and table["success"][-2:].tolist() == [True, False]
+    socket = store.step_data("socket_pose")
+    last = store.episode_slice(store.n_episodes - 1)
+    assert np.isnan(socket[:last.start]).all() and np.isfinite(socket[last]).all()
+    np.testing.assert_allclose(socket[last.stop - 1], calls[-1].info["tcp_pose"], atol=1e-6)  # the spiral's end
+    from connector_bc.data.dataset import DemoDataset, SamplerConfig
+    from connector_bc.data.validate import validate_store
+
+    assert validate_store(found / "data.zarr").ok  # a failed rollout is no action label, so no problem
+    labelled = DemoDataset(store, "train", SamplerConfig(history=2, horizon=2, hindsight=True))
+    rows = [i for i in range(len(labelled)) if labelled.sample_location(i)[0] == store.n_episodes - 1]
+    assert rows and all(bool(labelled[i]["pose.mask"]) and not labelled[i]["action.mask"].any() for i in rows)

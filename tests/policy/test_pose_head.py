@@ -43,6 +43,16 @@ def test_only_successful_episodes_are_labelled():
     np.testing.assert_allclose(labels[3:, 0], [-3, -2, -1, 0], atol=1e-5)
 
 
+def test_a_found_socket_labels_a_failed_episode_from_there():
+    tcp = np.zeros((6, 4))
+    tcp[:, 0] = np.arange(6) * 1e-3
+    socket = np.full((6, 4), np.nan)
+    socket[3:] = [0.010, 0.0, 0.0, 0.0]  # the second episode failed; the spiral found the socket at x = 10 mm
+    labels, valid = store_labels(tcp, np.array([3, 6]), np.array([False, False]), socket)
+    assert valid.tolist() == [False] * 3 + [True] * 3
+    np.testing.assert_allclose(labels[3:, 0], [-7, -6, -5], atol=1e-5)
+
+
 def test_the_sampler_gives_the_current_steps_label_beside_an_unchanged_observation(store):
     plain = DemoDataset(store, "train", SamplerConfig(history=3, horizon=2))
     with_pose = DemoDataset(store, "train", SamplerConfig(history=3, horizon=2, hindsight=True))

@@ -185,7 +185,8 @@ class DemoDataset(torch.utils.data.Dataset):
         from connector_bc.data.hindsight import store_labels
 
         success = self.store.episodes_table()["success"].astype(bool)
-        return store_labels(self.store.step_data("tcp_pose"), self.store.episode_ends, success)
+        found = self.store.step_data("socket_pose") if self.store.has_column("socket_pose") else None
+        return store_labels(self.store.step_data("tcp_pose"), self.store.episode_ends, success, found)
 
     def _check_column(self, column: str) -> None:
         """An extra input needs its column, recorded in every step of the split."""

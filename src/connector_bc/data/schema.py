@@ -79,6 +79,9 @@ ACTOR = Column("uint8", (), "who chose this step's action: 0 operator, 1 policy 
 OPTIONAL_STEP_KEYS: dict[str, Column] = {
     "tcp_pose": Column("float32", (4,), "the robot's own (x, y, z, yaw) of the tip from forward kinematics, "
                        "world frame (info['tcp_pose']): proprioception, the own-motion input's source"),
+    "socket_pose": Column("float32", (4,), "where a later insertion on the same placement found the socket: its "
+                          "last TCP pose, world frame (`improve --gate none --recover spiral`); NaN: the "
+                          "episode's own last pose, if it succeeded (data/hindsight.py)"),
 }
 """Per-step keys a store may lack (stores made before they existed; writers that do not know them):
 created in every new store, NaN where a writer gave none, never in the episode checksum (it

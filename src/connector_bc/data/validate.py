@@ -224,7 +224,10 @@ def _validate(path: Path, report: Report, deep: bool) -> None:
             for value in sorted(set(values) - set(allowed)):
                 report.problems.append(f"meta/episodes/{name}: unknown value {value!r} (allowed: {', '.join(allowed)})")
     if episodes is not None and "success" in episodes and episodes["success"].shape[0] >= n_episodes:
-        failed = np.flatnonzero(~np.asarray(episodes["success"][:n_episodes]).astype(bool))
+        failed = ~np.asarray(episodes["success"][:n_episodes]).astype(bool)
+        if "source" in episodes and episodes["source"].shape[0] >= n_episodes:  # the policy's own rollouts are
+            failed &= read_column(episodes["source"], n_episodes).astype(str) != "policy"  # never action labels
+        failed = np.flatnonzero(failed)
         if len(failed):
             report.problems.append(f"meta/episodes/success: episodes {failed[:10].tolist()} are failures in the training data")
 

@@ -113,7 +113,10 @@ def evaluate_run(run: Path, trials: int, seed: int | None = None, video_dir: Pat
                                  label=Path(run).name, realism=asked, workers=workers, threads=threads)
     result["trained_realism"] = trained_realism.spec
     result["realism_shift"] = shifted
-    demo_steps = store.episode_lengths[store.split_indices("train")]
+    train = store.split_indices("train")
+    # the demonstrations' own pace: not the interventions' or the policy's rollouts an improve store adds
+    demos = train[~np.isin(store.episodes_table()["source"].astype(str)[train], ("intervention", "policy"))]
+    demo_steps = store.episode_lengths[demos if len(demos) else train]
     result["mean_steps_demonstrations"] = float(np.mean(demo_steps))
     mean_bc = result["mean_steps_success"]
     result["time_ratio_vs_demonstrations"] = None if mean_bc is None else mean_bc / float(np.mean(demo_steps))

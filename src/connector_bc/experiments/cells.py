@@ -265,6 +265,9 @@ class BCCell:
     ``pose_rollout_epochs`` (``improve --gate none``, one round); the cell evaluates that run. 0: none."""
     pose_rollout_epochs: int = 5
     """The fine-tune's epochs: half the cpu preset's 10, for the cost (not tuned)."""
+    pose_recovery: str = "none"
+    """With pose_rollouts: spiral: a failed rollout is labelled where the spiral search then finds the
+    socket (``improve --recover spiral``); none: only the successes are labels."""
     eval_poses: str = "stored"
     """stored: the dataset's J stored test poses (one set for every seed); fresh: ``trials`` poses
     drawn per seed from seed FRESH_SEED + seed (evaluate --seed), the poses of issues 16-18's fresh
@@ -275,7 +278,7 @@ class BCCell:
                                                     "oracle_noise": "0,0", "eval_poses": "stored",
                                                     "numerics": 1, "stem_init": "reinit", "frozen": False,
                                                     "pose_head": "off", "pose_rollouts": 0,
-                                                    "pose_rollout_epochs": 5}
+                                                    "pose_rollout_epochs": 5, "pose_recovery": "none"}
     """Fields left out of the key while they hold these values (the cells made before they existed)."""
 
     def config(self) -> dict[str, Any]:
@@ -315,7 +318,8 @@ class BCCell:
         if self.pose_head != "off":
             execute += f" --pose-head {self.pose_head}"
         if self.pose_rollouts:
-            execute += f" + {self.pose_rollouts} own rollouts"
+            execute += f" + {self.pose_rollouts} own rollouts" + (f", {self.pose_recovery}-found socket"
+                                                                 if self.pose_recovery != "none" else "")
         if self.data.demonstrator != "human-like-2":
             execute += f" demos {self.data.demonstrator}"
         if self.eval_poses != "stored":
@@ -362,7 +366,8 @@ class BCCell:
             # folder) wait here for one trainer, then find the run finished
             rollouts = None
             if self.pose_rollouts:  # the base run is the plain row's, shared with it
-                base_dir = ctx.paths.runs / dataclasses.replace(self, pose_rollouts=0, pose_rollout_epochs=5).run_key
+                base_dir = ctx.paths.runs / dataclasses.replace(self, pose_rollouts=0, pose_rollout_epochs=5,
+                                                                pose_recovery="none").run_key
                 base_dir.mkdir(parents=True, exist_ok=True)
                 with file_lock(base_dir / "train.lock"):
                     train_run(self.train_config(store, base_dir, ctx), self.seed, base_dir, sim_success=validation_success)
@@ -403,6 +408,7 @@ class BCCell:
         if rollouts is not None:
             result["pose_rollouts"] = {"rollouts": len(rollouts), "successes": sum(r["success"] for r in rollouts),
                                        "stored": sum(r["stored"] for r in rollouts),
+                                       "socket_found": sum(r.get("socket_found", False) for r in rollouts),
                                        "val_pose_rmse": summary.get("val_pose_rmse")}
         return result
 
@@ -411,6 +417,7 @@ class BCCell:
         from connector_bc.improve.loop import ImproveConfig, self_labelled_run
 
         cfg = ImproveConfig(policy=base_dir, out=out, rounds=1, episodes=self.pose_rollouts, gate="none",
+                            recover=self.pose_recovery,
                             epochs=self.pose_rollout_epochs, seed=self.seed, resume=True, threads=ctx.threads,
                             progress=False)
         return self_labelled_run(cfg, base_dir, out)

@@ -20,7 +20,11 @@ it finishes is stored (``source = policy``) for the hindsight pose labels of its
 insertion's last TCP pose is the socket's, as for a demo (data/hindsight.py), so a pose head
 (``train --pose-head``) learns to see on the states BC itself visits, not only on the demonstrator's.
 Those episodes are never action labels (data/dataset.py); a failed rollout has no label and is only
-counted. It needs a base run with a pose head, and it takes no ``--baseline``.
+counted, unless ``--recover spiral``: then the spiral search tries again from the same start on
+the same placement (a real cell's socket stays where it is), and if it inserts, its last TCP pose
+is stored as the failed rollout's ``data/socket_pose``, whose frames that labels. The failures are
+where the estimate misled the policy, so they are the frames the head most needs. It needs a base
+run with a pose head, and it takes no ``--baseline``.
 
 ``--fresh-trials N``: after the last round, round 0 and the last round are also evaluated on N
 fresh poses of the tolerance region (``evaluation.runner.random_start_poses`` with
@@ -103,6 +107,9 @@ class ImproveConfig:
     gate: Literal["operator", "none"] = "operator"
     """operator: the twin's operator watches and takes over (HG-DAgger); none: the policy drives alone
     and its successful rollouts teach its pose head only (the module docstring)."""
+    recover: Literal["none", "spiral"] = "none"
+    """--gate none: after a failed rollout the spiral search inserts on the same placement, and its
+    last TCP pose labels the failed rollout's frames (the module docstring); none: no label."""
     realism: str | None = None
     """Realism profile of the rollouts and evaluations (sim/realism.py); default: the run's."""
     other_realism: bool = False
@@ -126,6 +133,8 @@ class ImproveConfig:
                 raise ValueError(f"--{name.replace('_', '-')} {value}: must be >= {low}")
         if self.operator_weight is not None and not self.operator_weight > 0:
             raise ValueError(f"--operator-weight {self.operator_weight}: must be > 0")
+        if self.recover != "none" and self.gate != "none":
+            raise ValueError(f"--recover {self.recover}: only with --gate none")
         if self.gate == "none" and self.baseline != "none":
             raise ValueError(f"--gate none: takes no --baseline (got {self.baseline}); the policy's own rollouts "
                              "have no operator effort to match")
@@ -222,6 +231,29 @@ def _check_pose_head(run: Path) -> None:
     if mode == "off":
         raise ValueError(f"{path}: pose_head = off; --gate none stores the policy's rollouts for a pose head's "
                          "labels only: train the base run with --pose-head input (or aux, label)")
+
+
+def _find_socket(env, pose: np.ndarray, seed: int) -> np.ndarray | None:
+    """The spiral search from ``pose`` on the same placement (the same reset seed): its last TCP pose
+    if it inserts (the socket's), else None."""
+    from connector_bc.demos.demonstrators import make_demonstrator
+    from connector_bc.rollout import run_episode
+    from connector_bc.sim.robot import SimRobot
+
+    result = run_episode(SimRobot(env, seed=seed), make_demonstrator("spiral", env, seed=seed), pose,
+                         max_steps=env.max_steps)
+    return np.asarray(result.info["tcp_pose"], np.float32).reshape(-1)[:4] if result.success else None
+
+
+def _record_found(store, buffer, socket: np.ndarray, *, spec, setup: str, pose: np.ndarray, seed: int) -> None:
+    """A failed rollout whose socket the spiral found: stored for its pose labels (success False)."""
+    from connector_bc.data.store import EpisodeMeta
+
+    data = buffer.data()
+    data["socket_pose"] = np.repeat(socket[None], len(buffer), axis=0)
+    store.add_episode(data, EpisodeMeta(connector=spec.name, setup=setup, source="policy", split="train",
+                                        pose_index=-1, start_pose=tuple(float(v) for v in pose), success=False,
+                                        seed=seed))
 
 
 class _Chain:
@@ -375,23 +407,31 @@ class _Chain:
                 operator = make_demonstrator(cfg.demonstrator, env, seed=seed)
                 buffer = EpisodeBuffer()
                 robot = SimRobot(env, seed=seed)
+                found = None
                 if baseline:
                     result = run_episode(robot, operator, pose, on_record=buffer.add, max_steps=env.max_steps,
                                          gate=_Always())
                 elif self_labels:
                     result = run_episode(robot, policy, pose, on_record=buffer.add, max_steps=env.max_steps)
+                    found = None if result.success or cfg.recover == "none" else _find_socket(env, pose, seed)
                 else:
                     gate = TwinOperatorGate(operator, self.spec, seed=seed, force_limit=FORCE_LIMIT)
                     result = run_episode(robot, policy, pose, on_record=buffer.add, max_steps=env.max_steps,
                                          gate=gate)
                 keep = len(buffer) > 0 and (result.operator_steps > 0 or self_labels)
+                recovered = self_labels and not result.success and found is not None
                 line = {"round": round_, "index": index, "start_pose_m": [float(v) for v in pose], "seed": seed,
                         "success": bool(result.success), "steps": int(len(buffer)),
                         "operator_steps": int(result.operator_steps), "failure": result.failure,
-                        "interventions": result.interventions, "stored": bool(keep and result.success)}
+                        "interventions": result.interventions,
+                        "stored": bool(keep and (result.success or recovered))}
+                if self_labels and cfg.recover != "none":
+                    line["socket_found"] = bool(found is not None)
                 with log_path.open("a") as f:  # logged first: a rollout logged but not committed runs again
                     f.write(json.dumps(line) + "\n")
-                if keep:
+                if recovered:
+                    _record_found(self.store, buffer, found, spec=self.spec, setup=self.setup, pose=pose, seed=seed)
+                elif keep:
                     _record(self.store, buffer, result, spec=self.spec, setup=self.setup,
                             source="expert" if baseline else "policy" if self_labels else "intervention",
                             pose=pose, seed=seed)
