@@ -163,3 +163,21 @@ def test_the_policys_own_rollouts_are_pose_labels_and_never_action_labels(tmp_pa
     assert {one.sample_location(i)[0] for i in range(len(one))} == {0, 3}  # max_episodes counts demos only
     plain = DemoDataset(store, "train", SamplerConfig(history=3, horizon=2))
     assert 3 not in {plain.sample_location(i)[0] for i in range(len(plain))}  # no pose head: no use for it
+
+
+def test_a_fine_tune_of_the_pose_head_alone_moves_no_other_weight(store, tmp_path):
+    from connector_bc.policy.runtime import load_policy
+    from connector_bc.training.config import TrainConfig
+    from connector_bc.training.trainer import train_run
+
+    base = TrainConfig(data=store.path, out=tmp_path / "b", preset="tiny", trials=0, progress=False, threads=1,
+                       pose_head="input", epochs=1).check()
+    train_run(base, 0, tmp_path / "b")
+    tuned = TrainConfig(data=store.path, out=tmp_path / "t", trials=0, progress=False, threads=1, epochs=1,
+                        base_run=tmp_path / "b", init="base", train_only="pose-head").check()
+    train_run(tuned, 0, tmp_path / "t")
+    before, after = (load_policy(tmp_path / d).network.state_dict() for d in ("b", "t"))
+    moved = {name for name in before if not torch.equal(before[name], after[name])}
+    assert moved and all(name.startswith("pose.") for name in moved)
+    with pytest.raises(ValueError, match="--train-only pose-head: only with --init base"):
+        TrainConfig(data=store.path, out=tmp_path / "x", train_only="pose-head").check()

@@ -17,6 +17,7 @@ pair with those and with each other). Beside each BC row, its demonstrator runs 
 | sight, learned (issue 37) | ``--pose-head aux``, ``input`` and ``label``: a head on the vision features trained on hindsight labels (the demo's last TCP pose, data/hindsight.py) | can BC learn the oracle's input from the camera, with labels a real UR has |
 | sight, learned (issue 37) | ``input`` + 100 own rollouts: the ``input`` row's policy drives alone on 100 fresh poses, and its successful insertions label its pose head on the states BC visits (5 epochs of fine-tuning, ``improve --gate none``) | the estimate's errors on BC's own states cost 26 car-door and 14 D points (the true-pose probe): do labels there win them back |
 | sight, learned (issue 37) | the same, and a failed rollout labelled where the spiral search, run again from the same start on the same placement, finds the socket (``--recover spiral``) | the failures are where the estimate misled the policy: do their labels add |
+| sight, learned (issue 37) | the same, fine-tuning the pose head's MLP alone (``train --train-only pose-head``) | does the fine-tune of every weight move the features the action head was fitted on |
 | teacher (issue 37) | ``human-like-2-descend-first``: straight down to 3 mm above the mouth, then human-like-2 | a teacher whose corrections happen where the camera resolves them (the pose head's finding) |
 | sight, ROI (issue 37) | ``camera.crop=96``: the 96-px input cut as a 96-px square of the VGA frame around the socket (0.53 mm a px, the sensor's own), not a 206-px square resized (1.14 mm a px) | does the camera's resolution at the socket limit BC |
 | candidate defaults (issue 37) | the reference, the pose head's ``input``, the ROI crop and both together also on A-C (:data:`CANDIDATE_CONNECTORS`), with the spiral on the same poses | does a row that wins on D win on every Table IV connector, and where does BC stand against the blind search |
@@ -55,6 +56,8 @@ class BudgetRow:
     (``improve --gate none``, experiments/cells.BCCell.pose_rollouts)."""
     pose_recovery: str = "none"
     """With pose_rollouts: spiral labels a failed rollout where the spiral then finds the socket."""
+    pose_rollout_train: str = "all"
+    """With pose_rollouts: pose-head fine-tunes the pose head alone (``train --train-only pose-head``)."""
     realism: str = ""
     """Overrides of the study's realism profile, e.g. ``camera.crop=96`` (sim/realism.resolve_realism)."""
     connectors: tuple[str, ...] = BUDGET_CONNECTORS
@@ -94,6 +97,8 @@ BUDGET_ROWS: tuple[BudgetRow, ...] = (
     BudgetRow("hindsight pose input + own rollouts", "learned sight", pose_head="input", pose_rollouts=100),
     BudgetRow("hindsight pose input + own rollouts + spiral-found socket", "learned sight", pose_head="input",
               pose_rollouts=100, pose_recovery="spiral"),
+    BudgetRow("pose head alone on own rollouts + spiral-found socket", "learned sight", pose_head="input",
+              pose_rollouts=100, pose_recovery="spiral", pose_rollout_train="pose-head"),
     BudgetRow("ROI crop 96 px", "sight, ROI", realism="camera.crop=96", connectors=CANDIDATE_CONNECTORS),
     BudgetRow("ROI crop + pose input", "sight, ROI", realism="camera.crop=96", pose_head="input",
               connectors=CANDIDATE_CONNECTORS),
@@ -125,7 +130,8 @@ VERDICT_ROWS: dict[str, tuple[str, ...]] = {
                 "sliding teacher", "descend-first teacher"),
     "labels": ("clean labels",),
     "learned sight": ("hindsight pose aux", "hindsight pose input", "hindsight pose label-trained",
-                      "hindsight pose input + own rollouts", "hindsight pose input + own rollouts + spiral-found socket"),
+                      "hindsight pose input + own rollouts", "hindsight pose input + own rollouts + spiral-found socket",
+                      "pose head alone on own rollouts + spiral-found socket"),
     "sight, ROI": ("ROI crop 96 px", "ROI crop + pose input"),
 }
 """The rows whose difference from the reference answers each axis of the verdict."""

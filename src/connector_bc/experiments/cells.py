@@ -265,6 +265,9 @@ class BCCell:
     ``pose_rollout_epochs`` (``improve --gate none``, one round); the cell evaluates that run. 0: none."""
     pose_rollout_epochs: int = 5
     """The fine-tune's epochs: half the cpu preset's 10, for the cost (not tuned)."""
+    pose_rollout_train: str = "all"
+    """With pose_rollouts: all: the fine-tune moves every weight; pose-head: only the pose head's
+    (``train --train-only pose-head``)."""
     pose_recovery: str = "none"
     """With pose_rollouts: spiral: a failed rollout is labelled where the spiral search then finds the
     socket (``improve --recover spiral``); none: only the successes are labels."""
@@ -278,7 +281,8 @@ class BCCell:
                                                     "oracle_noise": "0,0", "eval_poses": "stored",
                                                     "numerics": 1, "stem_init": "reinit", "frozen": False,
                                                     "pose_head": "off", "pose_rollouts": 0,
-                                                    "pose_rollout_epochs": 5, "pose_recovery": "none"}
+                                                    "pose_rollout_epochs": 5, "pose_recovery": "none",
+                                                    "pose_rollout_train": "all"}
     """Fields left out of the key while they hold these values (the cells made before they existed)."""
 
     def config(self) -> dict[str, Any]:
@@ -319,7 +323,8 @@ class BCCell:
             execute += f" --pose-head {self.pose_head}"
         if self.pose_rollouts:
             execute += f" + {self.pose_rollouts} own rollouts" + (f", {self.pose_recovery}-found socket"
-                                                                 if self.pose_recovery != "none" else "")
+                                                                 if self.pose_recovery != "none" else "") + (
+                " (pose head alone)" if self.pose_rollout_train != "all" else "")
         if self.data.demonstrator != "human-like-2":
             execute += f" demos {self.data.demonstrator}"
         if self.eval_poses != "stored":
@@ -367,7 +372,7 @@ class BCCell:
             rollouts = None
             if self.pose_rollouts:  # the base run is the plain row's, shared with it
                 base_dir = ctx.paths.runs / dataclasses.replace(self, pose_rollouts=0, pose_rollout_epochs=5,
-                                                                pose_recovery="none").run_key
+                                                                pose_recovery="none", pose_rollout_train="all").run_key
                 base_dir.mkdir(parents=True, exist_ok=True)
                 with file_lock(base_dir / "train.lock"):
                     train_run(self.train_config(store, base_dir, ctx), self.seed, base_dir, sim_success=validation_success)
@@ -417,7 +422,7 @@ class BCCell:
         from connector_bc.improve.loop import ImproveConfig, self_labelled_run
 
         cfg = ImproveConfig(policy=base_dir, out=out, rounds=1, episodes=self.pose_rollouts, gate="none",
-                            recover=self.pose_recovery,
+                            recover=self.pose_recovery, train_only=self.pose_rollout_train,
                             epochs=self.pose_rollout_epochs, seed=self.seed, resume=True, threads=ctx.threads,
                             progress=False)
         return self_labelled_run(cfg, base_dir, out)

@@ -502,7 +502,8 @@ def _budget(scale: Scale, state: Mapping[str, Any]) -> list[Entry]:
                 cell = dataclasses.replace(bc_cell(scale, taught, seed, history=row.history, horizon=10),
                                            trials=trials, inputs=row.inputs, oracle_noise=row.oracle_noise,
                                            pose_head=row.pose_head, pose_rollouts=row.pose_rollouts,
-                                           pose_recovery=row.pose_recovery, eval_poses="fresh")
+                                           pose_recovery=row.pose_recovery, pose_rollout_train=row.pose_rollout_train,
+                                           eval_poses="fresh")
                 entries.append(Entry(cell, {"row": row.label, "axis": row.axis, "connector": connector}))
     return entries + list(teachers.values())
 

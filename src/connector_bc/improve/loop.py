@@ -107,6 +107,9 @@ class ImproveConfig:
     gate: Literal["operator", "none"] = "operator"
     """operator: the twin's operator watches and takes over (HG-DAgger); none: the policy drives alone
     and its successful rollouts teach its pose head only (the module docstring)."""
+    train_only: Literal["all", "pose-head"] = "all"
+    """With --update finetune: all weights, or only the pose head's (train --train-only): the action
+    head then reads the base run's features and only a better estimate."""
     recover: Literal["none", "spiral"] = "none"
     """--gate none: after a failed rollout the spiral search inserts on the same placement, and its
     last TCP pose labels the failed rollout's frames (the module docstring); none: no label."""
@@ -133,6 +136,8 @@ class ImproveConfig:
                 raise ValueError(f"--{name.replace('_', '-')} {value}: must be >= {low}")
         if self.operator_weight is not None and not self.operator_weight > 0:
             raise ValueError(f"--operator-weight {self.operator_weight}: must be > 0")
+        if self.train_only != "all" and self.update != "finetune":
+            raise ValueError(f"--train-only {self.train_only}: only with --update finetune")
         if self.recover != "none" and self.gate != "none":
             raise ValueError(f"--recover {self.recover}: only with --gate none")
         if self.gate == "none" and self.baseline != "none":
@@ -467,7 +472,7 @@ class _Chain:
             select_by=args.get("select_by", "val-mse"), device="cpu",
             base_run=previous if cfg.update == "finetune" else self.base_run,
             init="base" if cfg.update == "finetune" else "scratch",
-            learn_from=cfg.learn_from, operator_weight=cfg.operator_weight).check()
+            learn_from=cfg.learn_from, operator_weight=cfg.operator_weight, train_only=cfg.train_only).check()
         try:
             return train_run(train, train.seed, out, sim_success=validation_success)
         except TrainingInterrupted as exc:

@@ -90,6 +90,10 @@ class TrainConfig:
     of --preset; --epochs, --lr and the other overrides still apply (connector-bc improve)."""
     init: Literal["scratch", "base"] = "scratch"
     """scratch: random weights; base: start from --base-run's weights and normalisation (fine-tuning)."""
+    train_only: Literal["all", "pose-head"] = "all"
+    """With --init base: all: every weight trains; pose-head: only the pose head's MLP, so that the
+    features the action head reads stay the base run's and only the estimate it is given moves
+    (improve --gate none)."""
     learn_from: Literal["all", "operator"] = "all"
     """Samples from every step, or only from the operator's steps (HG-DAgger; data/dataset.py).
     Demos are operator steps throughout; this matters for intervention episodes."""
@@ -132,6 +136,8 @@ class TrainConfig:
             raise ValueError(f"--pose-head {self.pose_head}: only for --policy bc, not --policy {self.policy}")
         if self.pose_weight is not None and self.pose_head in (None, "off"):
             raise ValueError(f"--pose-weight {self.pose_weight}: only with --pose-head aux, input or label")
+        if self.train_only != "all" and self.init != "base":
+            raise ValueError(f"--train-only {self.train_only}: only with --init base (a fine-tune of a run's head)")
         if self.init == "base" and self.base_run is None:
             raise ValueError("--init base: needs --base-run RUN (the run whose weights to start from)")
         only = {"inference_steps": "diffusion", "act_image_encoder": "act", "head": "bc"}

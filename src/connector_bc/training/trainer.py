@@ -118,6 +118,26 @@ def check_image_size(store, config, data_path: Path) -> None:
             f"or train with a preset whose image size is {h}.")
 
 
+def _trained_parameters(network, train_only: str, base_run) -> list:
+    """The parameters the optimiser moves: all, or (``--train-only pose-head``) the pose head's alone,
+    every other weight frozen as the base run left it."""
+    if train_only == "all":
+        return list(network.parameters())
+    if getattr(network, "pose", None) is None:
+        raise ValueError(f"--train-only {train_only}: {base_run} has no pose head (--pose-head off)")
+    moving = [type(m).__name__ for name, m in network.named_modules() if not name.startswith("pose")
+              and isinstance(m, (torch.nn.modules.batchnorm._BatchNorm, torch.nn.Dropout))]
+    if moving:  # train() mode would still move a frozen BatchNorm's statistics or drop features
+        raise ValueError(f"--train-only {train_only}: {base_run}'s network has {moving[0]} outside the pose head, "
+                         "which training mode changes; only networks without BatchNorm or Dropout can freeze it")
+    for p in network.parameters():
+        p.requires_grad_(False)
+    head = list(network.pose.parameters())
+    for p in head:
+        p.requires_grad_(True)
+    return head
+
+
 def _epoch_order(n: int, seed: int, epoch: int) -> torch.Tensor:
     generator = torch.Generator().manual_seed(seed * 100_003 + epoch)
     return torch.randperm(n, generator=generator)
@@ -251,9 +271,10 @@ def train_run(cfg: TrainConfig, seed: int, out: Path, sim_success: SimSuccess | 
         policy.network.load_state_dict(base.network.state_dict())  # its own action statistics with it
     elif hasattr(policy.network, "fit_action_stats"):  # act, diffusion: their papers' action normalisation
         policy.network.fit_action_stats(torch.from_numpy(train_set.actions()))
+    trained = _trained_parameters(policy.network, cfg.train_only, cfg.base_run)
     # fused: one kernel for all parameters; 1.37 ms a step against the per-tensor loop's 6.49 on one CPU thread
     # (benchmarks/train_step_speed.py, quiet dev VM)
-    optimizer = torch.optim.Adam(policy.network.parameters(), lr=config.lr, fused=device.type in ("cpu", "cuda"))
+    optimizer = torch.optim.Adam(trained, lr=config.lr, fused=device.type in ("cpu", "cuda"))
 
     out.mkdir(parents=True, exist_ok=True)
     last_dir, best_dir = out / "last", out / "best"
