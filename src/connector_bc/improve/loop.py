@@ -418,7 +418,8 @@ class _Chain:
                                          gate=_Always())
                 elif self_labels:
                     result = run_episode(robot, policy, pose, on_record=buffer.add, max_steps=env.max_steps)
-                    found = None if result.success or cfg.recover == "none" else _find_socket(env, pose, seed)
+                    if not result.success and cfg.recover == "spiral":
+                        found = _find_socket(env, pose, seed)
                 else:
                     gate = TwinOperatorGate(operator, self.spec, seed=seed, force_limit=FORCE_LIMIT)
                     result = run_episode(robot, policy, pose, on_record=buffer.add, max_steps=env.max_steps,
