@@ -225,10 +225,7 @@ class DemoDataset(torch.utils.data.Dataset):
         return self.store.episodes_table()["source"].astype(str) == "policy"
 
     def _rollout_step_mask(self) -> np.ndarray:
-        steps = np.zeros(self.store.n_steps, bool)
-        for e in np.flatnonzero(self._rollouts()):
-            steps[self.store.episode_slice(int(e))] = True
-        return steps
+        return np.repeat(self._rollouts(), self.store.episode_lengths)  # as store.actors() spreads sources
 
     def _sample_weights(self) -> np.ndarray | None:
         """(n,) float64 sampling weights, or None for uniform (module docstring, "Who acted")."""
