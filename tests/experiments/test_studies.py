@@ -1,5 +1,6 @@
 """The runner: missing cells only, resume after failures, the two-stage history-horizon study."""
 
+import dataclasses
 import json
 
 import pytest
@@ -177,6 +178,26 @@ def test_the_budgets_candidate_defaults_run_on_a_to_c_beside_the_spiral_and_the_
     run_studies("budget", CPU, Paths(tmp_path), backend, rows=["spiral"])
     assert {c.kind for c in backend.ran} == {"demonstrator"} and {c.data.demonstrator for c in backend.ran} == {"spiral"}
     assert sorted({c.data.connector for c in backend.ran}) == sorted(CANDIDATE_CONNECTORS)
+
+
+def test_the_budgets_300_demo_row_trains_on_the_300_set_beside_the_references_teacher():
+    """Issue 37's data row: BC on the scale's 300-demo set (Tables II-III's grid and validation
+    demos), evaluated on the reference's fresh poses, and its teacher's run is the reference's
+    own (the teacher does not depend on the grid), so it adds BC cells only."""
+    from connector_bc.experiments.budget import BudgetRow
+    from connector_bc.experiments.studies import STUDIES
+
+    entries = STUDIES["budget"].stages[0](CPU, {"derived": {}})
+    bc = {(e.role["connector"], e.role["row"], e.cell.seed): e.cell for e in entries if "row" in e.role}
+    for connector in ("car_door", "D"):
+        more, reference = bc[(connector, "300 demos", 0)], bc[(connector, "reference", 0)]
+        assert (more.data.grid, more.data.val) == (CPU.grid_300, CPU.val_300) == ("3,10,10", 30)
+        assert more.data == dataclasses.replace(reference.data, grid=more.data.grid, val=more.data.val)
+        assert (more.trials, more.eval_poses, more.epochs) == (reference.trials, reference.eval_poses, reference.epochs)
+    teachers = [e.cell for e in entries if "teacher" in e.role and e.role["teacher"] == "human-like-2"]
+    assert {c.data.grid for c in teachers} == {CPU.grid_108}
+    with pytest.raises(ValueError, match="demos 200; known: 108, 300"):
+        BudgetRow("x", "data", demos=200)
 
 
 def test_rows_at_a_connector_runs_a_budget_row_on_that_connector_alone(tmp_path, fake_backend):

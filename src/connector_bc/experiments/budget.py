@@ -20,6 +20,7 @@ pair with those and with each other). Beside each BC row, its demonstrator runs 
 | sight, learned (issue 37) | the same, fine-tuning the pose head's MLP alone (``train --train-only pose-head``) | does the fine-tune of every weight move the features the action head was fitted on |
 | teacher (issue 37) | ``human-like-2-descend-first``: straight down to 3 mm above the mouth, then human-like-2 | a teacher whose corrections happen where the camera resolves them (the pose head's finding) |
 | sight, ROI (issue 37) | ``camera.crop=96``: the 96-px input cut as a 96-px square of the VGA frame around the socket (0.53 mm a px, the sensor's own), not a 206-px square resized (1.14 mm a px) | does the camera's resolution at the socket limit BC |
+| data (issue 37) | 300 demos of ``human-like-2``, the scale's 300-demo set (3 x 10 x 10 grid, 30 validation demos: Tables II-III's), 2.8 x Table IV's 108, the same 10 epochs | is BC short of demos: the twin's Fig. 4 still climbs at m = 100 (13.3, 23.3, 30.0 % at m = 10, 50, 100) |
 | candidate defaults (issue 37) | the reference, the pose head's ``input``, the ROI crop and both together also on A-C (:data:`CANDIDATE_CONNECTORS`), with the spiral on the same poses | does a row that wins on D win on every Table IV connector, and where does BC stand against the blind search |
 
 The ROI row stops at the sensor's native resolution: a smaller crop would be resized up, and the
@@ -40,6 +41,10 @@ SPIRAL = "spiral"
 """The blind search the product's BC must at least match (issue 37: BC - spiral >= 0)."""
 
 
+DEMO_SETS = (108, 300)
+"""The demo counts a row may train on (:attr:`BudgetRow.demos`)."""
+
+
 @dataclass(frozen=True)
 class BudgetRow:
     label: str
@@ -58,11 +63,18 @@ class BudgetRow:
     """With pose_rollouts: spiral labels a failed rollout where the spiral then finds the socket."""
     pose_rollout_train: str = "all"
     """With pose_rollouts: pose-head fine-tunes the pose head alone (``train --train-only pose-head``)."""
+    demos: int = 108
+    """108: the scale's 108-demo set (Table IV's); 300: its 300-demo set (Tables II-III's grid and
+    validation demos). The teacher's own run does not depend on it, so both share one."""
     realism: str = ""
     """Overrides of the study's realism profile, e.g. ``camera.crop=96`` (sim/realism.resolve_realism)."""
     connectors: tuple[str, ...] = BUDGET_CONNECTORS
     """Where the row's BC runs: a teacher must give its 108 demos there (``CAR_DOOR_SPIRAL``,
     ``D_COARSE``); its own success is measured on both."""
+
+    def __post_init__(self) -> None:
+        if self.demos not in DEMO_SETS:
+            raise ValueError(f"BudgetRow {self.label!r}: demos {self.demos}; known: {', '.join(map(str, DEMO_SETS))}")
 
 
 CAR_DOOR_SPIRAL = ("The spiral inserted 13 of 111 car-door attempts under hardware while collecting (2026-12-19), "
@@ -102,6 +114,7 @@ BUDGET_ROWS: tuple[BudgetRow, ...] = (
     BudgetRow("ROI crop 96 px", "sight, ROI", realism="camera.crop=96", connectors=CANDIDATE_CONNECTORS),
     BudgetRow("ROI crop + pose input", "sight, ROI", realism="camera.crop=96", pose_head="input",
               connectors=CANDIDATE_CONNECTORS),
+    BudgetRow("300 demos", "data", demos=300),
     BudgetRow("descend-first teacher", "teacher", demonstrator="human-like-2-descend-first", connectors=("car_door",)),
 )
 ORACLE_SIGMAS: dict[str, tuple[float, float]] = {r.label: tuple(float(v) for v in r.oracle_noise.split(","))
@@ -133,6 +146,7 @@ VERDICT_ROWS: dict[str, tuple[str, ...]] = {
                       "hindsight pose input + own rollouts", "hindsight pose input + own rollouts + spiral-found socket",
                       "pose head alone on own rollouts + spiral-found socket"),
     "sight, ROI": ("ROI crop 96 px", "ROI crop + pose input"),
+    "data": ("300 demos",),
 }
 """The rows whose difference from the reference answers each axis of the verdict."""
 ROI_NOTE = ("The ROI row stops at the webcam's native resolution (96 px of the VGA frame into 96 px, 0.53 mm a "

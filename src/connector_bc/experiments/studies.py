@@ -499,7 +499,8 @@ def _budget(scale: Scale, state: Mapping[str, Any]) -> list[Entry]:
                 teachers.setdefault(teacher.key, Entry(teacher, role))
                 if connector not in row.connectors:
                     continue
-                cell = dataclasses.replace(bc_cell(scale, taught, seed, history=row.history, horizon=10),
+                demos = taught if row.demos == 108 else dataclasses.replace(taught, grid=scale.grid_300, val=scale.val_300)
+                cell = dataclasses.replace(bc_cell(scale, demos, seed, history=row.history, horizon=10),
                                            trials=trials, inputs=row.inputs, oracle_noise=row.oracle_noise,
                                            pose_head=row.pose_head, pose_rollouts=row.pose_rollouts,
                                            pose_recovery=row.pose_recovery, pose_rollout_train=row.pose_rollout_train,
