@@ -46,6 +46,7 @@ Augmentation (training split only, see :mod:`.augment`) draws from
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
@@ -216,13 +217,19 @@ class DemoDataset(torch.utils.data.Dataset):
         added = (self._interventions() | self._rollouts())[episodes]
         return np.sort(np.concatenate([episodes[~added][:m], episodes[added]]))
 
+    @functools.cached_property
+    def _sources(self) -> np.ndarray:
+        """(E,) str: who acted in each episode of the store, read once (the store is not written
+        while a dataset reads it)."""
+        return self.store.episodes_table()["source"].astype(str)
+
     def _interventions(self) -> np.ndarray:
         """(E,) bool: which episodes of the store are interventions."""
-        return self.store.episodes_table()["source"].astype(str) == "intervention"
+        return self._sources == "intervention"
 
     def _rollouts(self) -> np.ndarray:
         """(E,) bool: which episodes of the store are the policy's own rollouts (module docstring)."""
-        return self.store.episodes_table()["source"].astype(str) == "policy"
+        return self._sources == "policy"
 
     def _rollout_step_mask(self) -> np.ndarray:
         return np.repeat(self._rollouts(), self.store.episode_lengths)  # as store.actors() spreads sources
