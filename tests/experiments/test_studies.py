@@ -309,3 +309,17 @@ def _state(name):
     from connector_bc.experiments.studies import StudyState
 
     return StudyState(resolve_studies(name)[0])
+
+
+def test_an_own_rollout_rows_cell_starts_from_the_plain_pose_input_rows_trained_run():
+    """The own-rollout rows share their base training with ``hindsight pose input`` (one run a seed),
+    and at its defaults no own-rollout field enters a key, so the plain row keeps its committed key."""
+    from connector_bc.experiments.studies import STUDIES
+
+    entries = STUDIES["budget"].stages[0](CPU, {"derived": {}})
+    bc = {(e.role["connector"], e.role["row"], e.cell.seed): e.cell for e in entries if "row" in e.role}
+    plain = bc[("D", "hindsight pose input", 1)]
+    for row in ("hindsight pose input + own rollouts", "pose head alone on own rollouts + spiral-found socket"):
+        own = bc[("D", row, 1)]
+        assert own.key != plain.key and own.self_label_base().run_key == plain.run_key
+    assert plain.self_label_base() == plain and not set(plain.SELF_LABEL_FIELDS) & set(plain.config())

@@ -307,6 +307,14 @@ class BCCell:
         first = dataclasses.replace(self, execution="first", eval_poses="stored")
         return self.key if first == self else first.key
 
+    SELF_LABEL_FIELDS: ClassVar[tuple[str, ...]] = ("pose_rollouts", "pose_rollout_epochs", "pose_recovery",
+                                                     "pose_rollout_train")
+    """The fields of the own-rollout round (:meth:`_self_label`), all acting after the base training."""
+
+    def self_label_base(self) -> BCCell:
+        """The cell without its own-rollout round: the plain row whose trained run it starts from."""
+        return dataclasses.replace(self, **{f: self.DEFAULT_OUT_OF_KEY[f] for f in self.SELF_LABEL_FIELDS})
+
     def eval_seed(self) -> int | None:
         """The seed of the fresh test poses (None: the stored ones)."""
         return None if self.eval_poses == "stored" else FRESH_SEED + self.seed
@@ -371,8 +379,7 @@ class BCCell:
             # folder) wait here for one trainer, then find the run finished
             rollouts = None
             if self.pose_rollouts:  # the base run is the plain row's, shared with it
-                base_dir = ctx.paths.runs / dataclasses.replace(self, pose_rollouts=0, pose_rollout_epochs=5,
-                                                                pose_recovery="none", pose_rollout_train="all").run_key
+                base_dir = ctx.paths.runs / self.self_label_base().run_key
                 base_dir.mkdir(parents=True, exist_ok=True)
                 with file_lock(base_dir / "train.lock"):
                     train_run(self.train_config(store, base_dir, ctx), self.seed, base_dir, sim_success=validation_success)
