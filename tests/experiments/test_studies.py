@@ -180,10 +180,11 @@ def test_the_budgets_candidate_defaults_run_on_a_to_c_beside_the_spiral_and_the_
     assert sorted({c.data.connector for c in backend.ran}) == sorted(CANDIDATE_CONNECTORS)
 
 
-def test_the_budgets_300_demo_row_trains_on_the_300_set_beside_the_references_teacher():
-    """Issue 37's data row: BC on the scale's 300-demo set (Tables II-III's grid and validation
-    demos), evaluated on the reference's fresh poses, and its teacher's run is the reference's
-    own (the teacher does not depend on the grid), so it adds BC cells only."""
+def test_the_budgets_data_and_selection_rows_change_one_field_of_the_reference():
+    """Issue 37's data and selection rows. BC on the scale's 300-demo set (Tables II-III's grid and
+    validation demos) is evaluated on the reference's fresh poses, and its teacher's run is the
+    reference's own (the teacher does not depend on the grid), so it adds BC cells only. The
+    selection row is the reference's cell with the epoch picked by success in the twin."""
     from connector_bc.experiments.budget import BudgetRow
     from connector_bc.experiments.studies import STUDIES
 
@@ -194,6 +195,8 @@ def test_the_budgets_300_demo_row_trains_on_the_300_set_beside_the_references_te
         assert (more.data.grid, more.data.val) == (CPU.grid_300, CPU.val_300) == ("3,10,10", 30)
         assert more.data == dataclasses.replace(reference.data, grid=more.data.grid, val=more.data.val)
         assert (more.trials, more.eval_poses, more.epochs) == (reference.trials, reference.eval_poses, reference.epochs)
+    by_success = bc[("D", "epoch by success", 0)]
+    assert by_success == dataclasses.replace(bc[("D", "reference", 0)], select_by="sim-success")
     teachers = [e.cell for e in entries if "teacher" in e.role and e.role["teacher"] == "human-like-2"]
     assert {c.data.grid for c in teachers} == {CPU.grid_108}
     with pytest.raises(ValueError, match="demos 200; known: 108, 300"):

@@ -504,7 +504,7 @@ def _budget(scale: Scale, state: Mapping[str, Any]) -> list[Entry]:
                                            trials=trials, inputs=row.inputs, oracle_noise=row.oracle_noise,
                                            pose_head=row.pose_head, pose_rollouts=row.pose_rollouts,
                                            pose_recovery=row.pose_recovery, pose_rollout_train=row.pose_rollout_train,
-                                           eval_poses="fresh")
+                                           select_by=row.select_by, eval_poses="fresh")
                 entries.append(Entry(cell, {"row": row.label, "axis": row.axis, "connector": connector}))
     return entries + list(teachers.values())
 
