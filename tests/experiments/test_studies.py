@@ -169,8 +169,8 @@ def test_the_budgets_candidate_defaults_run_on_a_to_c_beside_the_spiral_and_the_
     entries = STUDIES["budget"].stages[0](CPU, {"derived": {}})
     on_a = {e.role.get("row") for e in entries if e.role["connector"] == "A" and "row" in e.role}
     assert on_a == {r.label for r in BUDGET_ROWS if r.connectors == CANDIDATE_CONNECTORS} == {
-        "reference", "hindsight pose input", "ROI crop 96 px", "ROI crop + pose input"}
-    a_cells = [e.cell for e in entries if e.role["connector"] == "A" and "row" in e.role]
+        "reference", "hindsight pose input", "ROI crop 96 px", "ROI crop + pose input", "300 demos"}
+    a_cells = [e.cell for e in entries if e.role["connector"] == "A" and e.role.get("row") not in (None, "300 demos")]
     d_cells = [e.cell for e in entries if e.role["connector"] == "D" and e.role.get("row") == "reference"]
     assert {(c.data.setup, c.data.grid, c.data.val) for c in a_cells} == {
         (d.data.setup, d.data.grid, d.data.val) for d in d_cells}
