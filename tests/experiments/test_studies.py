@@ -189,7 +189,7 @@ def test_the_budgets_data_and_selection_rows_change_one_field_of_the_reference()
     from connector_bc.experiments.studies import STUDIES
 
     entries = STUDIES["budget"].stages[0](CPU, {"derived": {}})
-    bc = {(e.role["connector"], e.role["row"], e.cell.seed): e.cell for e in entries if "row" in e.role}
+    bc = _budget_bc_cells(entries)
     for connector in ("car_door", "D"):
         more, reference = bc[(connector, "300 demos", 0)], bc[(connector, "reference", 0)]
         assert (more.data.grid, more.data.val) == (CPU.grid_300, CPU.val_300) == ("3,10,10", 30)
@@ -319,10 +319,14 @@ def test_an_own_rollout_rows_cell_starts_from_the_plain_pose_input_rows_trained_
     and at its defaults no own-rollout field enters a key, so the plain row keeps its committed key."""
     from connector_bc.experiments.studies import STUDIES
 
-    entries = STUDIES["budget"].stages[0](CPU, {"derived": {}})
-    bc = {(e.role["connector"], e.role["row"], e.cell.seed): e.cell for e in entries if "row" in e.role}
+    bc = _budget_bc_cells(STUDIES["budget"].stages[0](CPU, {"derived": {}}))
     plain = bc[("D", "hindsight pose input", 1)]
     for row in ("hindsight pose input + own rollouts", "pose head alone on own rollouts + spiral-found socket"):
         own = bc[("D", row, 1)]
         assert own.key != plain.key and own.self_label_base().run_key == plain.run_key
     assert plain.self_label_base() == plain and not set(plain.SELF_LABEL_FIELDS) & set(plain.config())
+
+
+def _budget_bc_cells(entries):
+    """The budget's BC cells by (connector, row, seed)."""
+    return {(e.role["connector"], e.role["row"], e.cell.seed): e.cell for e in entries if "row" in e.role}
