@@ -197,6 +197,9 @@ def test_the_budgets_data_and_selection_rows_change_one_field_of_the_reference()
         assert (more.trials, more.eval_poses, more.epochs) == (reference.trials, reference.eval_poses, reference.epochs)
     by_success = bc[("D", "epoch by success", 0)]
     assert by_success == dataclasses.replace(bc[("D", "reference", 0)], select_by="sim-success")
+    assert bc[("D", "300 demos, epoch by success", 0)] == dataclasses.replace(bc[("D", "300 demos", 0)],
+                                                                             select_by="sim-success")
+    assert ("car_door", "300 demos, epoch by success", 0) not in bc
     teachers = [e.cell for e in entries if "teacher" in e.role and e.role["teacher"] == "human-like-2"]
     assert {c.data.grid for c in teachers} == {CPU.grid_108}
     with pytest.raises(ValueError, match="demos 200; known: 108, 300"):
