@@ -199,6 +199,7 @@ def test_the_budgets_data_and_selection_rows_change_one_field_of_the_reference()
     assert by_success == dataclasses.replace(bc[("D", "reference", 0)], select_by="sim-success")
     assert bc[("D", "300 demos, epoch by success", 0)] == dataclasses.replace(bc[("D", "300 demos", 0)],
                                                                              select_by="sim-success")
+    assert bc[("D", "300 demos + pose input", 0)] == dataclasses.replace(bc[("D", "300 demos", 0)], pose_head="input")
     assert ("car_door", "300 demos, epoch by success", 0) not in bc
     teachers = [e.cell for e in entries if "teacher" in e.role and e.role["teacher"] == "human-like-2"]
     assert {c.data.grid for c in teachers} == {CPU.grid_108}

@@ -22,6 +22,7 @@ pair with those and with each other). Beside each BC row, its demonstrator runs 
 | sight, ROI (issue 37) | ``camera.crop=96``: the 96-px input cut as a 96-px square of the VGA frame around the socket (0.53 mm a px, the sensor's own), not a 206-px square resized (1.14 mm a px) | does the camera's resolution at the socket limit BC |
 | data (issue 37) | 300 demos of ``human-like-2``, the scale's 300-demo set (3 x 10 x 10 grid, 30 validation demos: Tables II-III's), 2.8 x Table IV's 108, the same 10 epochs | is BC short of demos: the twin's Fig. 4 still climbs at m = 100 (13.3, 23.3, 30.0 % at m = 10, 50, 100) |
 | selection (issue 37) | ``--select-by sim-success``: the epoch that inserts most of the 10 validation demos' start poses in the twin, ties to the lower MSE | five more epochs on D cost 15.7 points while the validation MSE fell (the fine-tune control): does the MSE pick the wrong epoch |
+| data (issue 37) | the 300 demos with the pose head's ``input`` | each gained about 10 points on D alone: do they add, as the ROI crop and the pose head did not |
 | selection (issue 37) | the 300 demos with ``--select-by sim-success``: 30 validation demos' start poses score each epoch, not 10 | over 300 demos the validation MSE is flat from epoch 2 to 6 and picked epochs 4 / 2 / 3, the seeds spread 64 / 33 / 79 %: is the epoch the noise, and can 30 poses pick it |
 | candidate defaults (issue 37) | the reference, the pose head's ``input``, the ROI crop and both together, and the 300 demos, also on A-C (:data:`CANDIDATE_CONNECTORS`), with the spiral on the same poses | does a row that wins on D win on every Table IV connector, and where does BC stand against the blind search |
 
@@ -121,6 +122,7 @@ BUDGET_ROWS: tuple[BudgetRow, ...] = (
               connectors=CANDIDATE_CONNECTORS),
     BudgetRow("300 demos", "data", demos=300, connectors=CANDIDATE_CONNECTORS),
     BudgetRow("epoch by success", "selection", select_by="sim-success"),
+    BudgetRow("300 demos + pose input", "data", demos=300, pose_head="input", connectors=("D",)),
     BudgetRow("300 demos, epoch by success", "selection", demos=300, select_by="sim-success", connectors=("D",)),
     BudgetRow("descend-first teacher", "teacher", demonstrator="human-like-2-descend-first", connectors=("car_door",)),
 )
@@ -153,7 +155,7 @@ VERDICT_ROWS: dict[str, tuple[str, ...]] = {
                       "hindsight pose input + own rollouts", "hindsight pose input + own rollouts + spiral-found socket",
                       "pose head alone on own rollouts + spiral-found socket"),
     "sight, ROI": ("ROI crop 96 px", "ROI crop + pose input"),
-    "data": ("300 demos",),
+    "data": ("300 demos", "300 demos + pose input"),
     "selection": ("epoch by success", "300 demos, epoch by success"),
 }
 """The rows whose difference from the reference answers each axis of the verdict."""
