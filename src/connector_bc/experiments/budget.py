@@ -23,6 +23,7 @@ pair with those and with each other). Beside each BC row, its demonstrator runs 
 | data (issue 37) | 300 demos of ``human-like-2``, the scale's 300-demo set (3 x 10 x 10 grid, 30 validation demos: Tables II-III's), 2.8 x Table IV's 108, the same 10 epochs | is BC short of demos: the twin's Fig. 4 still climbs at m = 100 (13.3, 23.3, 30.0 % at m = 10, 50, 100) |
 | selection (issue 37) | ``--select-by sim-success``: the epoch that inserts most of the 10 validation demos' start poses in the twin, ties to the lower MSE | five more epochs on D cost 15.7 points while the validation MSE fell (the fine-tune control): does the MSE pick the wrong epoch |
 | data (issue 37) | the 300 demos with the pose head's ``input`` | each gained about 10 points on D alone: do they add, as the ROI crop and the pose head did not |
+| beyond BC (issue 37) | ACT (ensemble execution, the policies study's row) on the 300 demos, car door | on 108 demos ACT stayed below BC: does its ranking hold on the new base |
 | selection (issue 37) | the 300 demos with ``--select-by sim-success``: 30 validation demos' start poses score each epoch, not 10 | over 300 demos the validation MSE is flat from epoch 2 to 6 and picked epochs 4 / 2 / 3, the seeds spread 64 / 33 / 79 %: is the epoch the noise, and can 30 poses pick it |
 | candidate defaults (issue 37) | the reference, the pose head's ``input``, the ROI crop and both together, and the 300 demos, also on A-C (:data:`CANDIDATE_CONNECTORS`), with the spiral on the same poses | does a row that wins on D win on every Table IV connector, and where does BC stand against the blind search |
 
@@ -69,6 +70,10 @@ class BudgetRow:
     select_by: str = "val-mse"
     """The epoch kept (train --select-by): the paper's validation MSE, or ``sim-success``, each epoch's
     success on the validation demos' start poses in the twin."""
+    policy: str = "bc"
+    """The policy kind (experiments/studies.POLICY_ROWS): bc, or act / diffusion, with ``execute``."""
+    execute: str = "first"
+    """--execute of a non-bc policy (ACT: ensemble, the policies study's row)."""
     demos: int = 108
     """108: the scale's 108-demo set (Table IV's); 300: its 300-demo set (Tables II-III's grid and
     validation demos). The teacher's own run does not depend on it, so both share one."""
@@ -123,6 +128,7 @@ BUDGET_ROWS: tuple[BudgetRow, ...] = (
     BudgetRow("300 demos", "data", demos=300, connectors=CANDIDATE_CONNECTORS),
     BudgetRow("epoch by success", "selection", select_by="sim-success"),
     BudgetRow("300 demos + pose input", "data", demos=300, pose_head="input", connectors=("D",)),
+    BudgetRow("300 demos, ACT", "beyond BC", demos=300, policy="act", execute="ensemble", connectors=("car_door",)),
     BudgetRow("300 demos, epoch by success", "selection", demos=300, select_by="sim-success", connectors=("D",)),
     BudgetRow("descend-first teacher", "teacher", demonstrator="human-like-2-descend-first", connectors=("car_door",)),
 )
@@ -157,6 +163,7 @@ VERDICT_ROWS: dict[str, tuple[str, ...]] = {
     "sight, ROI": ("ROI crop 96 px", "ROI crop + pose input"),
     "data": ("300 demos", "300 demos + pose input"),
     "selection": ("epoch by success", "300 demos, epoch by success"),
+    "beyond BC": ("300 demos, ACT",),
 }
 """The rows whose difference from the reference answers each axis of the verdict."""
 ROI_NOTE = ("The ROI row stops at the webcam's native resolution (96 px of the VGA frame into 96 px, 0.53 mm a "

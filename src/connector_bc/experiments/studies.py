@@ -500,8 +500,9 @@ def _budget(scale: Scale, state: Mapping[str, Any]) -> list[Entry]:
                 if connector not in row.connectors:
                     continue
                 demos = taught if row.demos == 108 else dataclasses.replace(taught, grid=scale.grid_300, val=scale.val_300)
-                cell = dataclasses.replace(bc_cell(scale, demos, seed, history=row.history, horizon=10),
-                                           trials=trials, inputs=row.inputs, oracle_noise=row.oracle_noise,
+                base = (bc_cell(scale, demos, seed, history=row.history, horizon=10) if row.policy == "bc" else
+                        policy_cell(scale, demos, seed, row.policy, row.execute))
+                cell = dataclasses.replace(base, trials=trials, inputs=row.inputs, oracle_noise=row.oracle_noise,
                                            pose_head=row.pose_head, pose_rollouts=row.pose_rollouts,
                                            pose_recovery=row.pose_recovery, pose_rollout_train=row.pose_rollout_train,
                                            select_by=row.select_by, eval_poses="fresh")
