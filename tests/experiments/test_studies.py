@@ -197,18 +197,20 @@ def test_the_budgets_data_and_selection_rows_change_one_field_of_the_reference()
         assert (more.trials, more.eval_poses, more.epochs) == (reference.trials, reference.eval_poses, reference.epochs)
     by_success = bc[("D", "epoch by success", 0)]
     assert by_success == dataclasses.replace(bc[("D", "reference", 0)], select_by="sim-success")
-    assert bc[("D", "300 demos, epoch by success", 0)] == dataclasses.replace(bc[("D", "300 demos", 0)],
+    assert bc[("D", "300 demos + epoch by success", 0)] == dataclasses.replace(bc[("D", "300 demos", 0)],
                                                                              select_by="sim-success")
     assert bc[("D", "300 demos + pose input", 0)] == dataclasses.replace(bc[("D", "300 demos", 0)], pose_head="input")
-    assert ("car_door", "300 demos, epoch by success", 0) not in bc
-    act, more = bc[("car_door", "300 demos, ACT", 0)], bc[("car_door", "300 demos", 0)]
+    assert ("car_door", "300 demos + epoch by success", 0) not in bc
+    act, more = bc[("car_door", "ACT on 300 demos", 0)], bc[("car_door", "300 demos", 0)]
     assert (act.policy, act.execution, act.head) == ("act", "ensemble:0.01", None)  # the policies study's ACT row
     assert (act.data, act.trials, act.eval_poses, act.history) == (more.data, more.trials, more.eval_poses, 10)
-    assert ("D", "300 demos, ACT", 0) not in bc
+    assert ("D", "ACT on 300 demos", 0) not in bc
     teachers = [e.cell for e in entries if "teacher" in e.role and e.role["teacher"] == "human-like-2"]
     assert {c.data.grid for c in teachers} == {CPU.grid_108}
     with pytest.raises(ValueError, match="demos 200; known: 108, 300"):
         BudgetRow("x", "data", demos=200)
+    with pytest.raises(ValueError, match="cannot hold a comma"):
+        BudgetRow("300 demos, ACT", "beyond BC")
 
 
 def test_rows_at_a_connector_runs_a_budget_row_on_that_connector_alone(tmp_path, fake_backend):

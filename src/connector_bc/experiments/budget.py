@@ -84,6 +84,8 @@ class BudgetRow:
     ``D_COARSE``); its own success is measured on both."""
 
     def __post_init__(self) -> None:
+        if "," in self.label:  # `--rows` splits its patterns on commas
+            raise ValueError(f"BudgetRow {self.label!r}: a label cannot hold a comma (--rows splits on them)")
         if self.demos not in DEMO_SETS:
             raise ValueError(f"BudgetRow {self.label!r}: demos {self.demos}; known: {', '.join(map(str, DEMO_SETS))}")
 
@@ -128,8 +130,8 @@ BUDGET_ROWS: tuple[BudgetRow, ...] = (
     BudgetRow("300 demos", "data", demos=300, connectors=CANDIDATE_CONNECTORS),
     BudgetRow("epoch by success", "selection", select_by="sim-success"),
     BudgetRow("300 demos + pose input", "data", demos=300, pose_head="input", connectors=("D",)),
-    BudgetRow("300 demos, ACT", "beyond BC", demos=300, policy="act", execute="ensemble", connectors=("car_door",)),
-    BudgetRow("300 demos, epoch by success", "selection", demos=300, select_by="sim-success", connectors=("D",)),
+    BudgetRow("ACT on 300 demos", "beyond BC", demos=300, policy="act", execute="ensemble", connectors=("car_door",)),
+    BudgetRow("300 demos + epoch by success", "selection", demos=300, select_by="sim-success", connectors=("D",)),
     BudgetRow("descend-first teacher", "teacher", demonstrator="human-like-2-descend-first", connectors=("car_door",)),
 )
 ORACLE_SIGMAS: dict[str, tuple[float, float]] = {r.label: tuple(float(v) for v in r.oracle_noise.split(","))
@@ -162,8 +164,8 @@ VERDICT_ROWS: dict[str, tuple[str, ...]] = {
                       "pose head alone on own rollouts + spiral-found socket"),
     "sight, ROI": ("ROI crop 96 px", "ROI crop + pose input"),
     "data": ("300 demos", "300 demos + pose input"),
-    "selection": ("epoch by success", "300 demos, epoch by success"),
-    "beyond BC": ("300 demos, ACT",),
+    "selection": ("epoch by success", "300 demos + epoch by success"),
+    "beyond BC": ("ACT on 300 demos",),
 }
 """The rows whose difference from the reference answers each axis of the verdict."""
 ROI_NOTE = ("The ROI row stops at the webcam's native resolution (96 px of the VGA frame into 96 px, 0.53 mm a "
