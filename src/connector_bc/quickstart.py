@@ -1,7 +1,9 @@
 """``make quickstart``: the main job on the embedded default, end to end.
 
-1. collect the car-door connector on the paper's 3x6x6 grid (108 demos + 10 validation demos) with
-   the human-like expert, at the ``cpu`` preset's 96 px;
+1. collect the car-door connector on Table IV's 3x10x10 grid (300 demos + 30 validation demos; the
+   ``cpu`` scale's demo set, experiments/scales.py) with the human-like expert, at the ``cpu``
+   preset's 96 px. It was the 3x6x6 grid (108 demos) until the error budget's ``300 demos`` row
+   beat it on every connector under ``hardware`` (issue 37);
 2. train the ``cpu`` preset with seed 0;
 3. evaluate 30 unseen test poses in the twin, writing a video of every failure and of one success;
 4. print the success table and point to the plots and videos.
@@ -45,6 +47,21 @@ def _scripted(args: QuickstartArgs) -> int:
     return 0
 
 
+def quickstart_demo_set() -> tuple[str, int]:
+    """(grid, validation demos): the ``cpu`` scale's Table IV set, so that the quickstart and the
+    headline table collect the same demos."""
+    from connector_bc.experiments.scales import get_scale
+
+    scale = get_scale("cpu")
+    return scale.connectors_grid, scale.connectors_val
+
+
+def quickstart_collect_argv(data: Path, seed: int, realism: str, image_size: int) -> list[str]:
+    grid, val = quickstart_demo_set()
+    return ["collect", "--connector", "car_door", "--grid", grid, "--val", str(val), "--out", str(data),
+            "--image-size", str(image_size), "--seed", str(seed), "--realism", realism]
+
+
 def quickstart(argv: list[str], prog: str) -> int:
     args = tyro.cli(QuickstartArgs, args=argv, prog=prog)
     if args.scripted:
@@ -54,6 +71,7 @@ def quickstart(argv: list[str], prog: str) -> int:
     from connector_bc.cli import main
     from connector_bc.evaluation.report import console, print_run_table
     from connector_bc.evaluation.runs import evaluate_runs
+    from connector_bc.experiments.studies import grid_size
     from connector_bc.policy.presets import get_preset
     from connector_bc.provenance import provenance
 
@@ -64,14 +82,15 @@ def quickstart(argv: list[str], prog: str) -> int:
     realism = profile.spec
     # Named by the profile's values, so that a recalibrated profile never resumes an older store.
     tag = "" if realism == "ideal" else "_" + profile.values_id.replace("@", "-")
-    data, run, videos = (args.out / f"car_door_108{tag}.zarr", args.out / f"run_cpu_seed0{tag}",
-                         args.out / f"videos{tag}")
+    grid, val = quickstart_demo_set()
+    demos = grid_size(grid)
+    # named by the demo count too, so that an older 108-demo store or run is never resumed as this one
+    data, run, videos = (args.out / f"car_door_{demos}{tag}.zarr", args.out / f"run_cpu_{demos}demos_seed0{tag}",
+                         args.out / f"videos_{demos}demos{tag}")
     image_size = get_preset("cpu").image_size
     start = time.perf_counter()
-    out.rule("1/3 collect: car_door, grid 3x6x6 (108 demos) + 10 validation demos")
-    collect = ["collect", "--connector", "car_door", "--grid", "3,6,6", "--out", str(data),
-               "--image-size", str(image_size), "--seed", str(args.seed), "--realism", realism]
-    rc = main(collect + (["--resume"] if data.exists() else []))
+    out.rule(f"1/3 collect: car_door, grid {grid.replace(',', 'x')} ({demos} demos) + {val} validation demos")
+    rc = main(quickstart_collect_argv(data, args.seed, realism, image_size) + (["--resume"] if data.exists() else []))
     if rc:
         return rc
     out.rule("2/3 train: cpu preset, seed 0")

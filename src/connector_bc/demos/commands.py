@@ -32,6 +32,7 @@ class CollectArgs:
     setup: Literal["car_door", "positioning"] | None = None
     """The hardware setup to simulate; default: the env's default for the connector."""
     teleop: Literal["expert", "spacemouse", "keyboard"] = "expert"
+    """Who drives: the scripted human-like expert, a SpaceMouse or the keyboard (both need a display)."""
     demonstrator: str | None = None
     """--teleop expert: which scripted demonstrator (demos/demonstrators.py): human-like-1 or
     human-like-2. Default: human-like-1 under ideal, human-like-2 when the profile's operator factor is
@@ -40,7 +41,6 @@ class CollectArgs:
     """Realism profile of the twin (sim/realism.py): hardware (the cell's sensing and a person's
     demos) | ideal (exact physics), with --realism.FACTOR on|off for one factor. Recorded in the
     store; `evaluate` uses it by default."""
-    """Who drives: the scripted human-like expert, a SpaceMouse or the keyboard (both need a display)."""
     image_size: int | None = None
     """Camera image side, px; default: the --preset's input size, else 96 (the cpu preset)."""
     preset: str | None = None

@@ -191,10 +191,9 @@ SCALES: dict[str, Scale] = {
             "randomly initialised (no weights can be downloaded), instead of the 25 pretrained backbones at 224 px; "
             "and, not from the paper's list, efficientnet_lite0 with its PyPI package's ImageNet weights, frozen, "
             "at 64 px",
-            "Table IV: 108 demos (3x6x6) and N = 10 per connector instead of 300 (3x10x10) and N = 30, as the "
-            "car-door studies (a 300-demo cell costs about 2x as much)",
         ),
-        connectors_grid="3,6,6", connectors_val=10,
+        # Table IV keeps the paper's 300 demos (3x10x10, N = 30): the error budget's `300 demos` row
+        # beat the 108-demo reduction on every connector under `hardware` (issue 37, README)
     ),
     "tiny": Scale(
         name="tiny", preset="tiny", image_size=32, vision=None, pretrained=None,

@@ -13,7 +13,7 @@ writes a manifest per study (``OUT/studies/<name>.json``) that the report reads.
 | sensor           | Table II  | 4 sensor backbones x 3 = 12, k = h = 10                                   |
 | heads            | Table III | 3 heads x 3 = 9 (the feedforward row is the sensor study's)              |
 | demos            | Fig. 4    | m in {10,25,50,75,100,200,300} x 3 = 21 on one 300-demo set, + stride    |
-| connectors       | Table IV  | (A-D + car door) x 3 = 15; A-D in the positioning setup; 300 demos (cpu: 108) |
+| connectors       | Table IV  | (A-D + car door) x 3 = 15; A-D in the positioning setup; 300 demos (cpu: 108 until issue 37) |
 | mse-vs-success   | §V        | none: a scatter over every cell run so far                               |
 | policies         | issue 18  | 4 policies x 2 connectors x 3 = 24, then m in {10,25,50} for the best two: 36 (54 with a third; :func:`demos_curve_rows`) |
 | execution        | issue 18  | 4 modes x 2 connectors x 3 = 24 evaluations of 6 trainings (Table IV's)  |
@@ -271,8 +271,11 @@ def _connectors(scale: Scale, state: Mapping[str, Any]) -> list[Entry]:
     rows = [(c, POSITIONING_SETUP) for c in reversed(scale.connectors) if c != scale.car_door]
     rows.append((scale.car_door, CAR_DOOR_SETUP))
     entries = []
+    # Fresh poses are drawn per seed, not read from the store, so a larger J keeps the store (and its
+    # key): `--trials 100` gives the error budget's cells, which evaluate 100 fresh poses a seed.
+    stored = scale.test_poses if scale.eval_poses == "fresh" else None
     for c, setup in rows:
-        data = dataset(scale, c, setup, scale.connectors_grid, scale.connectors_val)
+        data = dataset(scale, c, setup, scale.connectors_grid, scale.connectors_val, trials=stored)
         entries += [Entry(bc_cell(scale, data, seed, history=10, horizon=10), {"row": c}) for seed in scale.seeds]
     return entries
 
