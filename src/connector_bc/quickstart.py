@@ -57,6 +57,7 @@ def quickstart_demo_set() -> tuple[str, int]:
 
 
 def quickstart_collect_argv(data: Path, seed: int, realism: str, image_size: int) -> list[str]:
+    """Step 1's ``collect`` command line (without ``--resume``)."""
     grid, val = quickstart_demo_set()
     return ["collect", "--connector", "car_door", "--grid", grid, "--val", str(val), "--out", str(data),
             "--image-size", str(image_size), "--seed", str(seed), "--realism", realism]
