@@ -31,5 +31,7 @@ def test_table_iv_at_100_fresh_poses_is_the_budgets_300_demo_row_cell_for_cell()
     budget = {(e.role["connector"], e.cell.seed): e.cell for e in STUDIES["budget"].stages[0](cpu, {"derived": {}})
               if e.role.get("row") == "300 demos" and e.cell.kind == "bc"}
     assert set(table) == set(budget) and all(table[k].key == budget[k].key for k in table)
+    # a fresh Table IV store is named by the new default's grid, never a 108-demo store's name
+    assert {c.data.name.split("-")[2] for c in table.values()} == {"3x10x10"}
     stored = STUDIES["connectors"].stages[0](dataclasses.replace(cpu, eval_poses="stored", trials=100), {"derived": {}})
     assert {e.cell.data.test for e in stored} == {100}  # stored poses: the store holds J of them
