@@ -169,8 +169,10 @@ def test_the_budgets_candidate_defaults_run_on_a_to_c_beside_the_spiral_and_the_
     entries = STUDIES["budget"].stages[0](CPU, {"derived": {}})
     on_a = {e.role.get("row") for e in entries if e.role["connector"] == "A" and "row" in e.role}
     assert on_a == {r.label for r in BUDGET_ROWS if r.connectors == CANDIDATE_CONNECTORS} == {
-        "reference", "hindsight pose input", "ROI crop 96 px", "ROI crop + pose input", "300 demos"}
-    a_cells = [e.cell for e in entries if e.role["connector"] == "A" and e.role.get("row") not in (None, "300 demos")]
+        "reference", "hindsight pose input", "ROI crop 96 px", "ROI crop + pose input", "300 demos",
+        "300 demos + epoch by success"}
+    a_cells = [e.cell for e in entries if e.role["connector"] == "A"
+               and e.role.get("row") not in (None, "300 demos", "300 demos + epoch by success")]
     d_cells = [e.cell for e in entries if e.role["connector"] == "D" and e.role.get("row") == "reference"]
     assert {(c.data.setup, c.data.grid, c.data.val) for c in a_cells} == {
         (d.data.setup, d.data.grid, d.data.val) for d in d_cells}
@@ -200,7 +202,7 @@ def test_the_budgets_data_and_selection_rows_change_one_field_of_the_reference()
     assert bc[("D", "300 demos + epoch by success", 0)] == dataclasses.replace(bc[("D", "300 demos", 0)],
                                                                              select_by="sim-success")
     assert bc[("D", "300 demos + pose input", 0)] == dataclasses.replace(bc[("D", "300 demos", 0)], pose_head="input")
-    assert ("car_door", "300 demos + epoch by success", 0) not in bc
+    assert bc[("car_door", "300 demos + epoch by success", 0)].select_by == "sim-success"
     act, more = bc[("car_door", "ACT on 300 demos", 0)], bc[("car_door", "300 demos", 0)]
     assert (act.policy, act.execution, act.head) == ("act", "ensemble:0.01", None)  # the policies study's ACT row
     assert (act.data, act.trials, act.eval_poses, act.history) == (more.data, more.trials, more.eval_poses, 10)

@@ -25,7 +25,7 @@ pair with those and with each other). Beside each BC row, its demonstrator runs 
 | data (issue 37) | the 300 demos with the pose head's ``input`` | each gained about 10 points on D alone: do they add, as the ROI crop and the pose head did not |
 | beyond BC (issue 37) | ACT (ensemble execution, the policies study's row) on the 300 demos, car door | on 108 demos ACT stayed below BC: does its ranking hold on the new base |
 | selection (issue 37) | the 300 demos with ``--select-by sim-success``: 30 validation demos' start poses score each epoch, not 10 | over 300 demos the validation MSE is flat from epoch 2 to 6 and picked epochs 4 / 2 / 3, the seeds spread 64 / 33 / 79 %: is the epoch the noise, and can 30 poses pick it |
-| candidate defaults (issue 37) | the reference, the pose head's ``input``, the ROI crop and both together, and the 300 demos, also on A-C (:data:`CANDIDATE_CONNECTORS`), with the spiral on the same poses | does a row that wins on D win on every Table IV connector, and where does BC stand against the blind search |
+| candidate defaults (issue 37) | the reference, the pose head's ``input``, the ROI crop and both together, the 300 demos and the 300 demos with the epoch by success, also on A-C (:data:`CANDIDATE_CONNECTORS`), with the spiral on the same poses | does a row that wins on D win on every Table IV connector, and where does BC stand against the blind search |
 
 The ROI row stops at the sensor's native resolution: a smaller crop would be resized up, and the
 twin's supersampled render would then show detail the webcam cannot (sim/realism.CameraFactor).
@@ -131,7 +131,8 @@ BUDGET_ROWS: tuple[BudgetRow, ...] = (
     BudgetRow("epoch by success", "selection", select_by="sim-success"),
     BudgetRow("300 demos + pose input", "data", demos=300, pose_head="input", connectors=("D",)),
     BudgetRow("ACT on 300 demos", "beyond BC", demos=300, policy="act", execute="ensemble", connectors=("car_door",)),
-    BudgetRow("300 demos + epoch by success", "selection", demos=300, select_by="sim-success", connectors=("D",)),
+    BudgetRow("300 demos + epoch by success", "selection", demos=300, select_by="sim-success",
+              connectors=CANDIDATE_CONNECTORS),
     BudgetRow("descend-first teacher", "teacher", demonstrator="human-like-2-descend-first", connectors=("car_door",)),
 )
 ORACLE_SIGMAS: dict[str, tuple[float, float]] = {r.label: tuple(float(v) for v in r.oracle_noise.split(","))
