@@ -10,15 +10,21 @@ from connector_bc.demos.commands import CollectArgs
 from connector_bc.demos.planner import parse_grid
 from connector_bc.experiments.scales import get_scale
 from connector_bc.experiments.studies import STUDIES
-from connector_bc.quickstart import quickstart_collect_argv, quickstart_demo_set
+from connector_bc.quickstart import quickstart_demos
 
 
 def test_the_quickstart_collects_the_cpu_scales_table_iv_set_of_300_demos():
-    args = tyro.cli(CollectArgs, args=quickstart_collect_argv(Path("q.zarr"), 0, "hardware", 96)[1:])
+    spec = quickstart_demos("hardware", 0)
+    args = tyro.cli(CollectArgs, args=spec.collect_argv(Path("q.zarr"))[1:])
     cpu = get_scale("cpu")
     assert (args.connector, args.grid, args.val) == ("car_door", cpu.connectors_grid, cpu.connectors_val)
-    assert quickstart_demo_set() == (cpu.grid_300, cpu.val_300) == ("3,10,10", 30)
+    assert (spec.grid, spec.val) == (cpu.grid_300, cpu.val_300) == ("3,10,10", 30)
     assert parse_grid(args.grid) == (3, 10, 10)
+    # the same store as Table IV's car-door cells under hardware, at the quickstart's seed
+    table = STUDIES["connectors"].stages[0](cpu.with_overrides(realism="hardware"), {"derived": {}})
+    assert spec in {e.cell.data for e in table if e.role["row"] == "car_door"}
+    assert (args.demonstrator, args.realism, args.image_size) == ("human-like-2", "hardware", 96)
+    assert quickstart_demos("hardware", 3).seed == 3
     assert not any("Table IV" in r for r in cpu.reductions)  # the paper's 300 demos, no longer a reduction
 
 

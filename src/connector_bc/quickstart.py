@@ -14,6 +14,7 @@ Every step resumes: a second run reuses the dataset and the trained run in OUT.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -47,20 +48,16 @@ def _scripted(args: QuickstartArgs) -> int:
     return 0
 
 
-def quickstart_demo_set() -> tuple[str, int]:
-    """(grid, validation demos): the ``cpu`` scale's Table IV set, so that the quickstart and the
-    headline table collect the same demos."""
+def quickstart_demos(realism: str, seed: int):
+    """The store the quickstart collects: the ``cpu`` scale's Table IV car-door set
+    (experiments/studies.dataset), so that the quickstart and the headline table collect the same
+    demos, with the quickstart's seed."""
     from connector_bc.experiments.scales import get_scale
+    from connector_bc.experiments.studies import CAR_DOOR_SETUP, dataset
 
-    scale = get_scale("cpu")
-    return scale.connectors_grid, scale.connectors_val
-
-
-def quickstart_collect_argv(data: Path, seed: int, realism: str, image_size: int) -> list[str]:
-    """Step 1's ``collect`` command line (without ``--resume``)."""
-    grid, val = quickstart_demo_set()
-    return ["collect", "--connector", "car_door", "--grid", grid, "--val", str(val), "--out", str(data),
-            "--image-size", str(image_size), "--seed", str(seed), "--realism", realism]
+    scale = dataclasses.replace(get_scale("cpu"), realism=realism)
+    spec = dataset(scale, scale.car_door, CAR_DOOR_SETUP, scale.connectors_grid, scale.connectors_val)
+    return dataclasses.replace(spec, seed=seed)
 
 
 def quickstart(argv: list[str], prog: str) -> int:
@@ -73,7 +70,6 @@ def quickstart(argv: list[str], prog: str) -> int:
     from connector_bc.evaluation.report import console, print_run_table
     from connector_bc.evaluation.runs import evaluate_runs
     from connector_bc.experiments.studies import grid_size
-    from connector_bc.policy.presets import get_preset
     from connector_bc.provenance import provenance
 
     out = console()
@@ -83,15 +79,14 @@ def quickstart(argv: list[str], prog: str) -> int:
     realism = profile.spec
     # Named by the profile's values, so that a recalibrated profile never resumes an older store.
     tag = "" if realism == "ideal" else "_" + profile.values_id.replace("@", "-")
-    grid, val = quickstart_demo_set()
-    demos = grid_size(grid)
+    spec = quickstart_demos(realism, args.seed)
+    demos = grid_size(spec.grid)
     # named by the demo count too, so that an older 108-demo store or run is never resumed as this one
     data, run, videos = (args.out / f"car_door_{demos}{tag}.zarr", args.out / f"run_cpu_{demos}demos_seed0{tag}",
                          args.out / f"videos_{demos}demos{tag}")
-    image_size = get_preset("cpu").image_size
     start = time.perf_counter()
-    out.rule(f"1/3 collect: car_door, grid {grid.replace(',', 'x')} ({demos} demos) + {val} validation demos")
-    rc = main(quickstart_collect_argv(data, args.seed, realism, image_size) + (["--resume"] if data.exists() else []))
+    out.rule(f"1/3 collect: car_door, grid {spec.grid.replace(',', 'x')} ({demos} demos) + {spec.val} validation demos")
+    rc = main(spec.collect_argv(data) + (["--resume"] if data.exists() else []))
     if rc:
         return rc
     out.rule("2/3 train: cpu preset, seed 0")
